@@ -1,0 +1,65 @@
+"""Limited-range, limited-field-of-view sensing (Sec. II of the paper).
+
+Agent i senses agent j when ``d_ij < Rs`` and ``|theta_ij| <= alpha_s``, with
+
+    theta_ij = wrap(atan2(y_j - y_i, x_j - x_i) - theta_i)   (bearing in i's frame)
+    d_ij     = ||q_j - q_i|| - r_i - r_j                      (surface distance)
+
+Pairs are directed index arrays ``(i, j)``: the caller decides which pairs are
+candidates (all of them, or neighbours within range), this module only applies
+the sensor model to them.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.angles import wrap_angle
+from controllers.params import as_float_arrays, require
+
+
+@dataclass(frozen=True, eq=False)
+class SensorParams:
+    """Sensor footprint; scalars or one value per agent."""
+
+    Rs_m: float = 30.0  # sensing range, surface to surface
+    alpha_s_rad: float = 5.0 * np.pi / 8.0  # half field of view
+
+    def __post_init__(self):
+        as_float_arrays(self)
+        require(self, "Rs_m", self.Rs_m > 0, "a sensing range > 0 m")
+        require(
+            self,
+            "alpha_s_rad",
+            (self.alpha_s_rad >= np.pi / 2) & (self.alpha_s_rad < np.pi),
+            "a half field of view in [pi/2, pi) rad, i.e. [90, 180) deg",
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Perception:
+    """What the agents sense: one entry per sensed directed pair (i senses j)."""
+
+    i: np.ndarray
+    j: np.ndarray
+    bearing_rad: np.ndarray
+    distance_m: np.ndarray
+
+
+def relative_geometry(position_m, theta_rad, radius_m, i, j):
+    """Bearing of j in i's frame and surface distance for directed pairs (i, j)."""
+    delta = position_m[j] - position_m[i]
+    bearing = wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - theta_rad[i])
+    radius = np.broadcast_to(np.asarray(radius_m, dtype=float), theta_rad.shape)
+    distance = np.hypot(delta[:, 0], delta[:, 1]) - radius[i] - radius[j]
+    return bearing, distance
+
+
+def sense(position_m, theta_rad, radius_m, i, j, sensor: SensorParams) -> Perception:
+    """Apply the range and field-of-view test to candidate directed pairs."""
+    n = theta_rad.shape[0]
+    bearing, distance = relative_geometry(position_m, theta_rad, radius_m, i, j)
+    rs = np.broadcast_to(sensor.Rs_m, (n,))[i]
+    alpha = np.broadcast_to(sensor.alpha_s_rad, (n,))[i]
+    seen = (distance < rs) & (np.abs(bearing) <= alpha)
+    return Perception(i=i[seen], j=j[seen], bearing_rad=bearing[seen], distance_m=distance[seen])
