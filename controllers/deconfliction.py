@@ -15,7 +15,7 @@ import numpy as np
 from controllers.angles import wrap_angle
 from controllers.barrier import beta
 from controllers.navigation import NavigationGains, navigation_command
-from controllers.params import ParameterError, as_float_arrays, require
+from controllers.params import ParameterError, as_float_arrays, per_agent, require
 from controllers.sensing import Perception, SensorParams
 
 
@@ -75,7 +75,9 @@ def deconfliction_command(theta_rad, theta_t_rad, perception: Perception, params
     n = theta_rad.shape[0]
     nav, sensor, avoid = params.navigation, params.sensor, params.avoidance
     i = perception.i
-    per_pair = lambda p: np.broadcast_to(p, (n,))[i]  # noqa: E731  (parameter of the sensing agent)
+
+    def per_pair(p):  # the parameter of the sensing agent
+        return per_agent(p, n)[i]
 
     w = avoidance_weight(
         perception.bearing_rad, perception.distance_m, per_pair(sensor.alpha_s_rad), per_pair(sensor.Rs_m), per_pair(avoid.Ra_m)
@@ -87,7 +89,7 @@ def deconfliction_command(theta_rad, theta_t_rad, perception: Perception, params
 
     u = nav.K_per_s * (1.0 - w_max) * wrap_angle(theta_t_rad - theta_rad) + avoid_turn
     v = avoid.v_max_mps - (avoid.v_max_mps - avoid.v_min_mps) * w_max
-    return u, np.broadcast_to(v, (n,)).copy(), w_max
+    return u, per_agent(v, n), w_max
 
 
 def navigation_only_command(theta_rad, theta_t_rad, perception: Perception, params: DeconflictionParams):

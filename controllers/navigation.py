@@ -57,7 +57,8 @@ def navigation_gradient(q, q_o, q_d, Kp, Rp_m):
     s = dist / Rp_m
     safe_dist = np.where(dist > 0.0, dist, 1.0)
     grad_beta = (beta_derivative(s) / Rp_m / safe_dist)[:, None] * rel
-    Kp = np.broadcast_to(Kp, dist.shape)[:, None]
+    Kp = np.asarray(Kp, dtype=float)
+    Kp = Kp[:, None] if Kp.ndim else Kp
     return 2.0 * rel + Kp * (grad_beta * e_sq[:, None] + beta(s)[:, None] * grad_e_sq)
 
 
@@ -82,5 +83,5 @@ def target_heading(q, q_o, q_d, Kp, Rp_m):
 def navigation_command(theta_rad, theta_t_rad, K_per_s, v_max_mps):
     """Free flight (Eq. 5-6): u = K wrap(theta_t - theta), v = Vmax."""
     u = K_per_s * wrap_angle(theta_t_rad - theta_rad)
-    v = np.broadcast_to(np.asarray(v_max_mps, dtype=float), u.shape).copy()
-    return u, v
+    v = np.asarray(v_max_mps, dtype=float)
+    return u, (v if v.shape == u.shape else np.full(u.shape, v))

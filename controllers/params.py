@@ -33,3 +33,8 @@ def require(instance, name: str, ok, expected: str) -> None:
         value = getattr(instance, name)
         shown = value.item() if value.ndim == 0 else value.tolist()
         raise ParameterError(name, shown, expected)
+
+
+def per_agent(value: np.ndarray, n: int) -> np.ndarray:
+    """A parameter as one value per agent (cheap when it already is)."""
+    return value if value.shape == (n,) else np.full(n, value)

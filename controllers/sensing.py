@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.angles import wrap_angle
-from controllers.params import as_float_arrays, require
+from controllers.params import as_float_arrays, per_agent, require
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,7 +50,7 @@ def relative_geometry(position_m, theta_rad, radius_m, i, j):
     """Bearing of j in i's frame and surface distance for directed pairs (i, j)."""
     delta = position_m[j] - position_m[i]
     bearing = wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - theta_rad[i])
-    radius = np.broadcast_to(np.asarray(radius_m, dtype=float), theta_rad.shape)
+    radius = per_agent(np.asarray(radius_m, dtype=float), theta_rad.shape[0])
     distance = np.hypot(delta[:, 0], delta[:, 1]) - radius[i] - radius[j]
     return bearing, distance
 
@@ -59,7 +59,7 @@ def sense(position_m, theta_rad, radius_m, i, j, sensor: SensorParams) -> Percep
     """Apply the range and field-of-view test to candidate directed pairs."""
     n = theta_rad.shape[0]
     bearing, distance = relative_geometry(position_m, theta_rad, radius_m, i, j)
-    rs = np.broadcast_to(sensor.Rs_m, (n,))[i]
-    alpha = np.broadcast_to(sensor.alpha_s_rad, (n,))[i]
+    rs = per_agent(sensor.Rs_m, n)[i]
+    alpha = per_agent(sensor.alpha_s_rad, n)[i]
     seen = (distance < rs) & (np.abs(bearing) <= alpha)
     return Perception(i=i[seen], j=j[seen], bearing_rad=bearing[seen], distance_m=distance[seen])

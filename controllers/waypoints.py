@@ -24,9 +24,12 @@ def current_leg(leg_index, waypoints, n_waypoints, start):
     return q_o, q_d
 
 
-def advance_waypoints(q, leg_index, waypoints, n_waypoints, start, accept_radius_m):
-    """Return the new leg index after applying the acceptance rule once."""
-    q_o, q_d = current_leg(leg_index, waypoints, n_waypoints, start)
+def advance_waypoints(q, leg_index, waypoints, n_waypoints, start, accept_radius_m, leg=None):
+    """Return the new leg index after applying the acceptance rule once.
+
+    ``leg``: the current ``(q_o, q_d)`` if the caller has it already.
+    """
+    q_o, q_d = leg if leg is not None else current_leg(leg_index, waypoints, n_waypoints, start)
     flying = leg_index < n_waypoints
     to_wp = q - q_d
     within = np.hypot(to_wp[:, 0], to_wp[:, 1]) <= accept_radius_m

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from harness.scenario import load_scenario
+from harness.simulation import MODES
 from harness.schema import ConfigError
 
 EXIT_OK, EXIT_EXPECT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -66,6 +67,13 @@ def cmd_reference(args) -> int:
     return EXIT_OK
 
 
+def cmd_bench(args) -> int:
+    from harness.bench import bench_6dof
+
+    bench_6dof(sizes=args.sizes, aircraft=args.aircraft, duration_s=args.duration, repeats=args.repeats)
+    return EXIT_OK
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="harness", description="Validation harness for the Roelofsen-Martinoli-Gillet deconfliction law.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -82,13 +90,21 @@ def make_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="fly a scenario and write OUT/<name>/summary.json")
     scenario_args(run)
-    run.add_argument("--mode", choices=("unicycle",), default="unicycle", help="plant model (default: unicycle)")
+    run.add_argument("--mode", choices=MODES, default="unicycle", help="unicycle (the paper's model), 6dof (JSBSim aircraft) or twin (both, compared); default unicycle")
     run.add_argument("--out", default="runs", help="output directory (default: runs)")
     run.set_defaults(func=cmd_run)
 
     check = sub.add_parser("check", help="validate a scenario file without running it")
     scenario_args(check)
     check.set_defaults(func=cmd_check)
+
+    bench = sub.add_parser("bench", help="performance benchmarks (wall time)")
+    bench.add_argument("what", choices=("6dof",), help="6dof: bare JSBSim stepping against the full harness")
+    bench.add_argument("--sizes", type=int, nargs="+", default=[1, 10, 50], metavar="N", help="fleet sizes (default 1 10 50)")
+    bench.add_argument("--aircraft", default="c172p", help="aircraft profile (default c172p)")
+    bench.add_argument("--duration", type=float, default=30.0, metavar="S", help="simulated seconds per run (default 30)")
+    bench.add_argument("--repeats", type=int, default=3, help="best of this many runs (default 3)")
+    bench.set_defaults(func=cmd_bench)
 
     ref = sub.add_parser("reference", help="print the scenario file reference (Markdown)")
     ref.set_defaults(func=cmd_reference)

@@ -21,7 +21,7 @@ def random_airspace(
     radius_m: float = 1.0,
     min_start_gap_m: float = 4.0,
     duration_s: float = 150.0,
-    tick_rate_hz: int = 20,
+    tick_rate_hz: int = 120,
     turn_rate_limit_dps: float | None = None,
 ) -> dict:
     rng = np.random.default_rng(seed)

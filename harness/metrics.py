@@ -1,9 +1,10 @@
 """Separation and per-agent metrics, observed tick by tick.
 
-Separation is sampled at every tick (the base rate); with relative speed
-``v_rel`` the sampled minimum overestimates the true one by at most
-``(v_rel dt)^2 / (8 d)``, e.g. 3.5e-5 m for two 1 m/s agents 1 m apart at
-120 Hz, far below any margin of interest.
+Separation is observed at every law step, as the closest approach of the
+straight-line relative motion between consecutive samples; for agents
+turning at rate u the true path departs from that chord by at most
+``v dt^2 |u| / 8`` (2.5e-4 m for a 1 m/s agent turning at 0.8 rad/s with a
+20 Hz law), far below any margin of interest.
 """
 
 import math
@@ -16,32 +17,59 @@ from harness.neighbours import pair_index
 class SeparationMonitor:
     """Per-pair minimum distance, time of closest approach and intrusion intervals."""
 
-    def __init__(self, ids, radius_m: np.ndarray, dt_s: float):
+    def __init__(self, ids, radius_m: np.ndarray, dt_s: float, approach_m: float = 0.0, diagnose=None):
+        """``approach_m``: the surface distance (Ra) from which an approach is diagnosed;
+        ``diagnose(i, j, since_tick)`` explains an intrusion that starts (see ApproachLog)."""
         self.ids = tuple(ids)
+        self.approach_m = approach_m
+        self.diagnose = diagnose
         self.n = len(self.ids)
         self.radius_m = radius_m
         self.dt_s = dt_s
         n_pairs = self.n * (self.n - 1) // 2
         self.min_distance_m = np.full(n_pairs, np.inf)
-        self.min_tick = np.full(n_pairs, -1)
+        self.min_distance_3d_m = np.full(n_pairs, np.inf)
+        self.min_tick = np.full(n_pairs, -1.0)  # fractional: closest approach between samples
         self._intruding = np.zeros(n_pairs, dtype=bool)
         self._start_tick = np.zeros(n_pairs, dtype=np.int64)
         self._episode_min_m = np.full(n_pairs, np.inf)
+        self._approach_tick = np.full(n_pairs, -1)  # since when the pair is within approach_m
+        self._diagnosis: dict[int, dict] = {}
         self.intrusions: list[dict] = []  # closed episodes, in the order they ended
         self._last_tick = 0
 
-    def observe(self, tick: int, i, j, distance_m):
+    def observe(self, tick: int, ticks_since: int, i, j, q_prev, q, q3_prev=None, q3=None):
+        """Pairs (i, j) between the previous sample and this one, ``ticks_since`` ticks apart.
+
+        Between samples each agent is taken to move on a straight line, and
+        the closest approach of that relative motion counts (so nothing is
+        missed between samples); horizontal distance decides margins and
+        intrusions (the law is 2-D), 3-D distance is reported beside it.
+        """
         k = pair_index(i, j, self.n)
+        distance_m, when = _closest_approach(q_prev[j] - q_prev[i], q[j] - q[i])
+        if q3 is not None:  # reported only: sampled, not interpolated
+            d3 = q3[j] - q3[i]
+            self.min_distance_3d_m[k] = np.minimum(self.min_distance_3d_m[k], np.sqrt((d3 * d3).sum(axis=1)))
         closer = distance_m < self.min_distance_m[k]
         self.min_distance_m[k[closer]] = distance_m[closer]
-        self.min_tick[k[closer]] = tick
+        self.min_tick[k[closer]] = tick - ticks_since + when[closer] * ticks_since
 
-        inside = distance_m < self.radius_m[i] + self.radius_m[j]
+        contact_m = self.radius_m[i] + self.radius_m[j]
+        near = np.zeros_like(self._intruding)
+        near[k[distance_m - contact_m <= self.approach_m]] = True
+        self._approach_tick[near & (self._approach_tick < 0)] = tick - ticks_since
+        self._approach_tick[~near] = -1
+        inside = distance_m < contact_m
         now = np.zeros_like(self._intruding)
         now[k[inside]] = True
         started = np.flatnonzero(now & ~self._intruding)
         self._start_tick[started] = tick
         self._episode_min_m[started] = np.inf
+        if self.diagnose is not None:
+            for p in started:
+                a, b = _pair_of(p, self.n)
+                self._diagnosis[p] = self.diagnose(a, b, int(self._approach_tick[p]))
         ki = k[inside]
         self._episode_min_m[ki] = np.minimum(self._episode_min_m[ki], distance_m[inside])
         for p in np.flatnonzero(self._intruding & ~now):
@@ -59,6 +87,7 @@ class SeparationMonitor:
                 "open_at_end": open_at_end,
                 "min_distance_m": float(self._episode_min_m[p]),
                 "max_depth_m": float(self.radius_m[i] + self.radius_m[j] - self._episode_min_m[p]),
+                **({"diagnosis": self._diagnosis.pop(p)} if p in self._diagnosis else {}),
             }
         )
 
@@ -79,8 +108,9 @@ class SeparationMonitor:
                 {
                     "pair": name,
                     "min_distance_m": d,
-                    "time_of_closest_approach_s": int(self.min_tick[p]) * self.dt_s,
+                    "time_of_closest_approach_s": float(self.min_tick[p]) * self.dt_s,
                     "min_margin_m": d - float(self.radius_m[i] + self.radius_m[j]),
+                    **({"min_distance_3d_m": float(self.min_distance_3d_m[p])} if np.isfinite(self.min_distance_3d_m[p]) else {}),
                     "intrusions": [
                         {k: v for k, v in e.items() if k != "pair"} for e in self.intrusions if e["pair"] == name
                     ],
@@ -88,6 +118,16 @@ class SeparationMonitor:
             )
         records.sort(key=lambda r: (r["min_margin_m"], r["pair"]))
         return records
+
+
+def _closest_approach(rel_prev, rel):
+    """Smallest |rel(s)| for rel moving linearly from rel_prev (s = 0) to rel (s = 1); (distance, s)."""
+    motion = rel - rel_prev
+    speed_sq = (motion * motion).sum(axis=1)
+    s = -(rel_prev * motion).sum(axis=1) / np.maximum(speed_sq, 1e-300)
+    s = np.minimum(np.maximum(s, 0.0), 1.0)
+    closest = rel_prev + s[:, None] * motion
+    return np.sqrt((closest * closest).sum(axis=1)), s
 
 
 def _pair_of(p: int, n: int):
@@ -134,10 +174,11 @@ class AgentMonitor:
         self.blocked_steps += np.where(long_enough, self._streak, 0)
         self._streak = np.where(ending, 0, self._streak)
 
-    def observe_tick(self, active, step_m, u_applied_rad_s, limited):
+    def observe_motion(self, active, step_m, u_achieved_rad_s, limited_ticks):
+        """The motion since the last sample; ``limited_ticks``: ticks the turn-rate limit bit."""
         self.path_length_m += np.where(active, step_m, 0.0)
-        self.max_turn_rate_rad_s = np.maximum(self.max_turn_rate_rad_s, np.where(active, np.abs(u_applied_rad_s), 0.0))
-        self.limited_ticks += active & limited
+        self.max_turn_rate_rad_s = np.maximum(self.max_turn_rate_rad_s, np.where(active, np.abs(u_achieved_rad_s), 0.0))
+        self.limited_ticks += np.where(active, limited_ticks, 0)
 
     def finish(self):
         self._flush(np.ones_like(self._streak, dtype=bool))
@@ -145,3 +186,108 @@ class AgentMonitor:
     @property
     def blocked_s(self):
         return self.blocked_steps * self.law_dt_s
+
+
+class InnerLoopMonitor:
+    """How well the 6-DOF aircraft realised the law's commands, per aircraft, before arrival."""
+
+    def __init__(self, n: int):
+        self.samples = np.zeros(n, dtype=np.int64)
+        kinds = ("turn", "realisable_turn", "speed", "altitude")
+        self.sq = {k: np.zeros(n) for k in kinds}
+        self.max = {k: np.zeros(n) for k in kinds}
+        self._last_tick = 0
+        self.bank_limited_ticks = np.zeros(n, dtype=np.int64)
+        self.ticks = np.zeros(n, dtype=np.int64)
+        self.max_load_factor = np.full(n, -np.inf)
+        self.max_bank_rad = np.zeros(n)
+
+    def observe(self, active, u_cmd, v_cmd, obs, world):
+        """At a law step: the achieved state against the command held since the last one."""
+        limit = world.turn_rate_limit(obs)
+        errors = {
+            "turn": obs.turn_rate_rad_s - u_cmd,
+            "realisable_turn": obs.turn_rate_rad_s - np.minimum(np.maximum(u_cmd, -limit), limit),
+            "speed": obs.speed_mps - v_cmd,
+            "altitude": obs.altitude_m - world.altitude_ref_m,
+        }
+        for key, e in errors.items():
+            e = np.where(active, e, 0.0)
+            self.sq[key] += e * e
+            self.max[key] = np.maximum(self.max[key], np.abs(e))
+        self.samples += active
+        self.bank_limited_ticks += np.where(active, world.limited_ticks, 0)
+        self.ticks += np.where(active, obs.tick - self._last_tick, 0)
+        self._last_tick = obs.tick
+        self.max_load_factor = np.where(active, np.maximum(self.max_load_factor, obs.load_factor), self.max_load_factor)
+        self.max_bank_rad = np.where(active, np.maximum(self.max_bank_rad, np.abs(obs.bank_rad)), self.max_bank_rad)
+
+    def records(self) -> list[dict]:
+        n = np.maximum(self.samples, 1)
+        rms = {k: np.sqrt(v / n) for k, v in self.sq.items()}
+        out = []
+        for a in range(len(self.samples)):
+            out.append(
+                {
+                    "turn_rate_error_rms_rad_s": float(rms["turn"][a]),
+                    "turn_rate_error_max_rad_s": float(self.max["turn"][a]),
+                    "realisable_turn_rate_error_rms_rad_s": float(rms["realisable_turn"][a]),
+                    "realisable_turn_rate_error_max_rad_s": float(self.max["realisable_turn"][a]),
+                    "speed_error_rms_mps": float(rms["speed"][a]),
+                    "speed_error_max_mps": float(self.max["speed"][a]),
+                    "bank_limited_fraction": float(self.bank_limited_ticks[a] / max(self.ticks[a], 1)),
+                    "max_bank_rad": float(self.max_bank_rad[a]),
+                    "altitude_deviation_rms_m": float(rms["altitude"][a]),
+                    "altitude_deviation_max_m": float(self.max["altitude"][a]),
+                    "max_load_factor": float(self.max_load_factor[a]) if np.isfinite(self.max_load_factor[a]) else None,
+                }
+            )
+        return out
+
+
+class ApproachLog:
+    """Per-agent running sums at every law step, to explain an intrusion.
+
+    When a pair intrudes, the stretch from the moment its surface distance
+    fell below Ra (the avoidance-only zone) to the intrusion is examined for
+    both agents: the fraction of time the turn-rate or bank limit cut the
+    command, how far the achieved turn rate lagged a realisable command, and
+    the fraction of time the law already held minimum speed. The cause named
+    is the first that holds of: ``turn-rate limit`` (limited >= 50 % of the
+    approach), ``inner-loop lag`` (mean realisable turn-rate error >= 25 % of
+    the mean realisable command), ``speed band`` (at Vmin >= 50 %), else
+    ``law`` (the law itself let them close).
+    """
+
+    LIMITED, LAG, SPEED = 0.5, 0.25, 0.5
+
+    def __init__(self, n: int, limit_name: str, dt_s: float):
+        self.limit_name = limit_name
+        self.dt_s = dt_s
+        self.tick = [0]
+        self.sums = [np.zeros((n, 5))]  # ticks, limited ticks, |lag|, |realisable cmd|, at-Vmin ticks
+
+    def add(self, tick, ticks, limited_ticks, lag_abs, cmd_abs, at_vmin):
+        row = np.stack((np.full(len(limited_ticks), ticks), limited_ticks, lag_abs * ticks, cmd_abs * ticks, at_vmin * ticks), axis=1)
+        self.tick.append(tick)
+        self.sums.append(self.sums[-1] + row)
+
+    def diagnose(self, i: int, j: int, since_tick: int) -> dict:
+        start = int(np.searchsorted(self.tick, max(since_tick, 0)))
+        window = self.sums[-1] - self.sums[min(start, len(self.sums) - 1)]
+        out = {"approach_start_s": None if since_tick < 0 else since_tick * self.dt_s, "agents": []}
+        cause = "law"
+        for a in (i, j):
+            ticks, limited, lag, cmd, vmin = window[a]
+            ticks = max(ticks, 1.0)
+            rec = {"limited_fraction": limited / ticks, "lag_ratio": lag / cmd if cmd > 0 else 0.0, "at_vmin_fraction": vmin / ticks}
+            out["agents"].append(rec)
+        agents = out["agents"]
+        if any(r["limited_fraction"] >= self.LIMITED for r in agents):
+            cause = self.limit_name
+        elif any(r["lag_ratio"] >= self.LAG for r in agents):
+            cause = "inner-loop lag"
+        elif any(r["at_vmin_fraction"] >= self.SPEED for r in agents):
+            cause = "speed band"
+        out["cause"] = cause
+        return out

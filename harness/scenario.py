@@ -14,9 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.profiles import available_profiles
 from harness.schema import ABSENT, ConfigError, Problem, build, setting
 
 NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]*"
+DEFAULT_AIRCRAFT = "aerosonde"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -63,13 +65,19 @@ class Agent:
     turn_rate_limit_dps: float | None = setting(
         None, gt=0, unit="deg/s", doc="turn-rate limit |u| <= u_max; absent: none (the paper's assumption)"
     )
+    aircraft: str = setting(
+        DEFAULT_AIRCRAFT, pattern=NAME_PATTERN, doc="aircraft profile flown in `6dof` and `twin` modes (`aircraft/profiles/`)"
+    )
 
     def cross_checks(self):
         if self.v_max_mps < self.v_min_mps:
             yield "v_max_mps", self.v_max_mps, f"a number >= v_min_mps ({self.v_min_mps:g}) (m/s)"
+        known = available_profiles()
+        if self.aircraft not in known:
+            yield "aircraft", self.aircraft, "one of " + ", ".join(f'"{k}"' for k in known)
 
 
-ENVELOPE_KEYS = ("radius_m", "v_min_mps", "v_max_mps", "turn_rate_limit_dps")
+ENVELOPE_KEYS = ("radius_m", "v_min_mps", "v_max_mps", "turn_rate_limit_dps", "aircraft")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -94,6 +102,24 @@ class Expect:
 
 
 @dataclass(frozen=True, kw_only=True)
+class SixDof:
+    """How the scenario is flown by JSBSim aircraft (`6dof` and `twin` modes)."""
+
+    units: str = setting(
+        "paper",
+        choices=("paper", "physical"),
+        doc="`paper`: lengths in collision radii and speeds in Vmax, scaled per aircraft (see *Scaling*); `physical`: as written",
+    )
+    length_scale_m: float | None = setting(
+        None, gt=0, unit="m", doc="metres per scenario length unit; absent: the largest `collision_radius_m` of the fleet's aircraft"
+    )
+    autopilot_rate_hz: int = setting(40, gt=0, unit="Hz", doc="inner-loop rate; divides `simulation.tick_rate_hz` (the FDM rate)")
+    altitude_m: float | None = setting(None, gt=0, unit="m", doc="altitude every aircraft holds; absent: the highest profile default")
+    origin_lat_deg: float = setting(46.5, ge=-80, le=80, unit="deg", doc="geodetic latitude of the local frame's origin")
+    origin_lon_deg: float = setting(6.6, ge=-180, le=180, unit="deg", doc="longitude of the local frame's origin")
+
+
+@dataclass(frozen=True, kw_only=True)
 class Scenario:
     name: str = setting(pattern=NAME_PATTERN, doc="run name: output goes to `OUT/<name>/`")
     description: str = setting("", doc="one line shown in the report")
@@ -102,6 +128,7 @@ class Scenario:
     sensing: Sensing = setting(Sensing())
     law: Law = setting(Law())
     agents: tuple[Agent, ...] = setting(min_items=1, doc="")
+    sixdof: SixDof = setting(SixDof())
     blocked: BlockedRule = setting(BlockedRule())
     expect: Expect = setting(Expect())
 
@@ -119,6 +146,16 @@ class Scenario:
             if agent.id in seen:
                 yield f"agents[{k}].id", agent.id, "an id not used by another agent"
             seen.add(agent.id)
+
+    def sixdof_checks(self):
+        """What only the 6-DOF world needs (a unicycle run may use any tick rate)."""
+        sim, sensing, ap = self.simulation, self.sensing, self.sixdof.autopilot_rate_hz
+        if sim.tick_rate_hz % ap or ap % sensing.rate_hz:
+            yield Problem(
+                "sixdof.autopilot_rate_hz",
+                ap,
+                f"a divisor of simulation.tick_rate_hz ({sim.tick_rate_hz}) and a multiple of sensing.rate_hz ({sensing.rate_hz})",
+            )
 
     # -- derived values ----------------------------------------------------
     @property

@@ -1,31 +1,36 @@
 """The lockstep world: one explicit order of operations per tick.
 
-Per tick (integer ``tick``, time ``tick * dt``, never accumulated):
-  1. the plant reports the state of all agents;
-  2. separation metrics observe every candidate pair;
+Per sample (integer ``tick``, time ``tick * dt``, never accumulated; the
+unicycle world samples every tick, the 6-DOF world at the autopilot rate):
+  1. the world reports the state of all agents, and is checked for divergence;
+  2. metrics observe the motion since the last sample and every candidate pair;
   3. at law steps (every ``tick_rate / sensing.rate`` ticks): waypoint
      acceptance, sensing, the law's (u, v) command, which is then held;
-  4. the plant applies its envelope (speed band, turn-rate limit) and steps.
-The state after the last tick is observed too, so ``n_ticks + 1`` samples
-cover ``[0, duration]``.
+  4. the world advances to the next sample: the unicycle applies its envelope
+     (speed band, turn-rate limit) each tick; the 6-DOF world runs its
+     autopilot once, then every FDM for each tick.
+The state after the last tick is observed too, so samples cover [0, duration].
 """
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from aircraft.unicycle import UnicycleLimits, UnicyclePlant
+from aircraft.jsbsim_fleet import SetupError
 from controllers.angles import wrap_angle
 from controllers.deconfliction import LAWS, AvoidanceParams, DeconflictionParams
 from controllers.navigation import NavigationGains, target_heading
 from controllers.sensing import SensorParams, sense
 from controllers.waypoints import advance_waypoints, current_leg
-from harness.metrics import AgentMonitor, SeparationMonitor
+from harness.metrics import AgentMonitor, ApproachLog, InnerLoopMonitor, SeparationMonitor
 from harness.neighbours import NeighbourFinder
 from harness.scenario import Fleet, Scenario, fleet_of
+from harness.worlds import SixDofWorld, UnicycleWorld
 
-MODES = ("unicycle",)
+MODES = ("unicycle", "6dof", "twin")
+WORLD_MODES = ("unicycle", "6dof")
 INTEGRATOR = "exact unicycle arc per tick under zero-order-hold commands"
 
 
@@ -63,6 +68,8 @@ class SimulationResult:
     fleet: Fleet
     failure: RunFailure | None
     trace: Trace | None
+    inner: InnerLoopMonitor | None = None
+    loop_wall_s: float = 0.0  # wall time of the tick loop alone (benchmarks; never in a summary)
 
 
 def law_params(scenario: Scenario, fleet: Fleet) -> DeconflictionParams:
@@ -74,56 +81,91 @@ def law_params(scenario: Scenario, fleet: Fleet) -> DeconflictionParams:
     )
 
 
+def _make_world(scenario: Scenario, fleet: Fleet, mode: str):
+    if mode == "unicycle":
+        return UnicycleWorld(scenario, fleet)
+    seeds = np.random.default_rng(scenario.seed).integers(1, 2**31 - 1, size=len(fleet.ids))  # turbulence seeds, one per aircraft
+    return SixDofWorld(scenario, fleet, seeds)
+
+
 def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: bool = False) -> SimulationResult:
-    """Fly the scenario; return the monitors (and, on request, the law-step trace)."""
-    if mode not in MODES:
-        raise ValueError(f"mode {mode!r}: expected one of {', '.join(MODES)}")
+    """Fly the scenario in one world; return the monitors (and, on request, the law-step trace).
+
+    ``scenario`` is flown as given: for the 6-DOF world pass it through
+    :func:`harness.scaling.physical_scenario` first.
+    """
+    if mode not in WORLD_MODES:
+        raise ValueError(f"mode {mode!r}: expected one of {', '.join(WORLD_MODES)}")
     fleet = fleet_of(scenario)
     n = len(fleet.ids)
     dt = scenario.dt_s
     params = law_params(scenario, fleet)
     law = LAWS[scenario.law.kind]
-    plant = UnicyclePlant(
-        fleet.start_m,
-        fleet.theta0_rad,
-        UnicycleLimits(v_min_mps=fleet.v_min_mps, v_max_mps=fleet.v_max_mps, turn_rate_max_rad_s=fleet.turn_rate_max_rad_s),
-        dt,
-    )
+    history = Trace() if trace else None
+    approach = ApproachLog(n, "turn-rate or bank limit" if mode == "6dof" else "turn-rate limit", dt)
+    separation = SeparationMonitor(fleet.ids, fleet.radius_m, dt, approach_m=scenario.law.Ra_m, diagnose=approach.diagnose)
+    agents = AgentMonitor(n, dt, scenario.law_every_ticks * dt, scenario.blocked)
+    try:
+        world = _make_world(scenario, fleet, mode)
+    except SetupError as exc:
+        failure = RunFailure(exc.agent, 0.0, exc.cause)
+        return SimulationResult(separation, agents, fleet, failure, history, None)
+    every = scenario.law_every_ticks  # samples at the law rate; worlds step finer in between
+    inner = InnerLoopMonitor(n) if mode == "6dof" else None
+
     finder = NeighbourFinder(n)
     # Dense fleets observe every pair (true minimum separations even for far
     # pairs); large fleets only pairs that could sense each other.
-    pair_range_m = math.inf if finder.dense else scenario.sensing.Rs_m + 2.0 * float(fleet.radius_m.max())
-    separation = SeparationMonitor(fleet.ids, fleet.radius_m, dt)
-    agents = AgentMonitor(n, dt, scenario.law_every_ticks * dt, scenario.blocked)
-
+    sense_range_m = scenario.sensing.Rs_m + 2.0 * float(fleet.radius_m.max())
+    pair_range_m = math.inf if finder.dense else sense_range_m
     leg = np.zeros(n, dtype=np.int64)
+    leg_ends = current_leg(leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m)  # (q_o, q_d), recomputed on leg change
     active = np.ones(n, dtype=bool)
     u_cmd = np.zeros(n)
     v_cmd = fleet.v_max_mps.copy()
     failure = None
-    report_every = max(1, scenario.n_ticks // 100)
-    history = Trace() if trace else None
+    previous = None
+    report_every = max(every, (scenario.n_ticks // 100) // every * every)
+    started = time.perf_counter()
 
-    for tick in range(scenario.n_ticks + 1):
-        state = plant.state
-        q, theta = state.position_m, state.theta_rad
-        bad = ~np.isfinite(q).all(axis=1) | ~np.isfinite(theta)
-        if bad.any():
-            failure = RunFailure(fleet.ids[int(np.argmax(bad))], tick * dt, "non-finite state (NaN or inf)")
+    for tick in range(0, scenario.n_ticks + 1, every):
+        obs = world.observe()
+        diverged = world.failure(obs)
+        if diverged is not None:
+            failure = RunFailure(fleet.ids[diverged[0]], tick * dt, diverged[1])
             break
+        q, theta = obs.position_m, obs.theta_rad
+        if previous is None:
+            previous = obs
+        else:
+            agents.observe_motion(active, np.linalg.norm(q - previous.position_m, axis=1), obs.turn_rate_rad_s, world.limited_ticks)
+            limit = fleet.turn_rate_max_rad_s if inner is None else np.minimum(fleet.turn_rate_max_rad_s, world.turn_rate_limit(obs))
+            realisable = np.minimum(np.maximum(u_cmd, -limit), limit)
+            lag = np.zeros(n) if inner is None else np.abs(obs.turn_rate_rad_s - realisable)
+            approach.add(tick, every, world.limited_ticks, lag, np.abs(realisable), v_cmd <= fleet.v_min_mps + 1e-9)
+            if inner is not None:
+                inner.observe(active, u_cmd, v_cmd, obs, world)
         i, j, dist = finder.pairs(q, active, pair_range_m)
-        separation.observe(tick, i, j, dist)
+        separation.observe(tick, tick - previous.tick, i, j, previous.position_m, q, previous.position_3d_m, obs.position_3d_m)
+        previous = obs
         if tick == scenario.n_ticks:
             break
         if tick % scenario.law_every_ticks == 0:
-            leg = advance_waypoints(q, leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m, scenario.law.waypoint_accept_m)
+            new_leg = advance_waypoints(
+                q, leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m, scenario.law.waypoint_accept_m, leg_ends
+            )
+            if not np.array_equal(new_leg, leg):
+                leg = new_leg
+                leg_ends = current_leg(leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m)
             newly = active & (leg >= fleet.n_waypoints)
             if newly.any():
                 agents.arrived(tick, newly)
                 active &= ~newly
                 i, j, dist = finder.pairs(q, active, pair_range_m)
-            perception = sense(q, theta, fleet.radius_m, np.concatenate((i, j)), np.concatenate((j, i)), params.sensor)
-            q_o, q_d = current_leg(leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m)
+            near = dist <= sense_range_m  # cheap prefilter: only these can be sensed
+            si, sj = i[near], j[near]
+            perception = sense(q, theta, fleet.radius_m, np.concatenate((si, sj)), np.concatenate((sj, si)), params.sensor)
+            q_o, q_d = leg_ends
             theta_t = target_heading(q, q_o, q_d, params.navigation.Kp, params.navigation.Rp_m)
             u_cmd, v_cmd, w_max = law(theta, theta_t, perception, params)
             agents.observe_law(active, wrap_angle(theta_t - theta), u_cmd, w_max)
@@ -132,11 +174,11 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
                     tick, position_m=q, theta_rad=theta, theta_t_rad=theta_t, speed_cmd_mps=v_cmd,
                     turn_rate_cmd_rad_s=u_cmd, w_max=w_max, active=active,
                 )
-        u, v, limited = plant.step(u_cmd, v_cmd)
-        step_m = np.linalg.norm(plant.state.position_m - q, axis=1)
-        agents.observe_tick(active, step_m, u, limited)
+            world.command(u_cmd, v_cmd)
+        world.advance(every)
         if progress is not None and tick % report_every == 0:
             progress(tick / scenario.n_ticks)
+    loop_wall_s = time.perf_counter() - started
     separation.finish()
     agents.finish()
-    return SimulationResult(separation, agents, fleet, failure, history)
+    return SimulationResult(separation, agents, fleet, failure, history, inner, loop_wall_s)

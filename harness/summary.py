@@ -14,17 +14,25 @@ from harness.simulation import INTEGRATOR
 SCHEMA = "deconfliction-harness/summary/1"
 
 
-def build_summary(scenario: Scenario, source: str, mode: str, overrides, result) -> dict:
+def headline(summary: dict) -> dict:
+    keys = ("status", "failure", "min_separation_m", "min_margin_m", "closest_pair", "intrusions", "all_arrived")
+    return {k: summary[k] for k in keys}
+
+
+def build_summary(scenario: Scenario, source: str, mode: str, overrides, result, original: Scenario | None = None) -> dict:
+    """``scenario`` is what was flown (SI); ``original`` the file's scenario when it was scaled."""
     separation, agents, fleet, failure = result.separation, result.agents, result.fleet, result.failure
     pairs = separation.pair_records()
     dt = scenario.dt_s
     route = fleet.route_length_m
     agent_records = []
+    inner = result.inner.records() if result.inner is not None else None
     for k, agent_id in enumerate(fleet.ids):
         arrived = bool(agents.arrival_tick[k] >= 0)
         agent_records.append(
             {
                 "id": agent_id,
+                "aircraft": scenario.agents[k].aircraft if mode != "unicycle" else None,
                 "arrived": arrived,
                 "arrival_time_s": int(agents.arrival_tick[k]) * dt if arrived else None,
                 "path_length_m": float(agents.path_length_m[k]),
@@ -34,6 +42,8 @@ def build_summary(scenario: Scenario, source: str, mode: str, overrides, result)
                 "turn_rate_limited_s": int(agents.limited_ticks[k]) * dt,
                 "blocked_s": float(agents.blocked_s[k]),
                 "max_avoidance_weight": float(agents.max_avoidance_weight[k]),
+                "turn_rate_limit_rad_s": None if math.isinf(fleet.turn_rate_max_rad_s[k]) else float(fleet.turn_rate_max_rad_s[k]),
+                **(inner[k] if inner is not None else {}),
             }
         )
     summary = {
@@ -61,8 +71,10 @@ def build_summary(scenario: Scenario, source: str, mode: str, overrides, result)
         "all_arrived": all(a["arrived"] for a in agent_records),
         "pairs": pairs,
         "agents": agent_records,
-        "scenario": to_table(scenario),
+        "scenario": to_table(original or scenario),
     }
+    if original is not None:
+        summary["flown_scenario"] = to_table(scenario)
     summary["expect"] = evaluate(scenario.expect, summary)
     return summary
 

@@ -1,0 +1,288 @@
+"""JSBSim fixed-wing aircraft flying together in one local ENU frame.
+
+One ``FGFDMExec`` per aircraft (a second model in one instance aborts the
+process), stepped in lockstep. Every conversion from JSBSim's feet, knots and
+clockwise-from-north headings happens here, once; callers see SI arrays and
+the paper's ``theta`` (counter-clockwise from east).
+
+Initial conditions follow the order JSBSim needs: latitude and longitude
+first, then altitude and heading, then airspeed (setting latitude after the
+airspeed changes the airspeed), then ``run_ic``, engines running, full trim.
+"""
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from aircraft.geodesy import FT_M, LocalFrame, geodetic_above, north_convergence_rad
+
+os.environ.setdefault("JSBSIM_DEBUG", "0")  # before the first instance: no banner
+import jsbsim  # noqa: E402
+
+KT_MPS = 1852.0 / 3600.0
+G_MPS2 = 9.80665
+
+# Properties read every sample and written every autopilot step. Checked once
+# at start: a typo'd name would otherwise read 0.0 or create a new property.
+READ = (
+    "position/ecef-x-ft",
+    "position/ecef-y-ft",
+    "position/ecef-z-ft",
+    "position/lat-geod-rad",
+    "position/long-gc-rad",
+    "position/h-sl-ft",
+    "position/h-agl-ft",
+    "flight-path/psi-gt-rad",
+    "attitude/phi-rad",
+    "attitude/theta-rad",
+    "attitude/psi-rad",
+    "velocities/vt-fps",
+    "velocities/p-rad_sec",
+    "velocities/q-rad_sec",
+    "velocities/r-rad_sec",
+    "accelerations/Nz",
+)
+INNER = (
+    "position/h-sl-ft",
+    "attitude/phi-rad",
+    "attitude/theta-rad",
+    "velocities/vt-fps",
+    "velocities/p-rad_sec",
+    "velocities/q-rad_sec",
+    "velocities/r-rad_sec",
+)
+WRITE = ("fcs/aileron-cmd-norm", "fcs/elevator-cmd-norm", "fcs/rudder-cmd-norm", "fcs/throttle-cmd-norm")
+TRIM = ("fcs/throttle-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm", "fcs/elevator-cmd-norm", "attitude/theta-rad")
+
+
+@dataclass(frozen=True)
+class JSBSimModel:
+    """Where a model comes from: the wheel's bundled aircraft, or a project folder."""
+
+    name: str
+    aircraft_dir: Path | None = None  # None: bundled with the jsbsim package
+    engine_dir: Path | None = None
+
+
+@dataclass(frozen=True)
+class Trim:
+    """Trimmed state per aircraft: the feed-forward the autopilot keeps."""
+
+    throttle: np.ndarray
+    aileron: np.ndarray
+    rudder: np.ndarray
+    elevator: np.ndarray
+    pitch_rad: np.ndarray
+
+
+class SetupError(Exception):
+    """An aircraft could not be set up (failed trim, missing property)."""
+
+    def __init__(self, agent: str, cause: str):
+        self.agent = agent
+        self.cause = cause
+        super().__init__(f"{agent}: {cause}")
+
+
+class _QuietLogger(jsbsim.FGLogger):
+    """Keeps JSBSim's warnings and errors, drops its informational chatter."""
+
+    def set_level(self, level):
+        self._show = level >= jsbsim.LogLevel.WARN
+
+    def file_location(self, filename, line):
+        pass
+
+    def message(self, message):
+        if getattr(self, "_show", False):
+            print(message, end="", flush=True, file=__import__("sys").stderr)
+
+    def format(self, fmt):
+        pass
+
+    def flush(self):
+        pass
+
+
+_LOGGER_SET = False
+
+
+def _silence():
+    global _LOGGER_SET
+    if not _LOGGER_SET and hasattr(jsbsim, "set_logger"):
+        jsbsim.set_logger(_QuietLogger())
+        _LOGGER_SET = True
+
+
+def _new_fdm(model: JSBSimModel, dt_s: float):
+    _silence()
+    root = jsbsim.get_default_root_dir()
+    fdm = jsbsim.FGFDMExec(root)
+    fdm.set_debug_level(0)
+    if model.aircraft_dir is None:
+        fdm.load_model(model.name)
+    else:
+        engine = str(model.engine_dir) if model.engine_dir else os.path.join(root, "engine")
+        fdm.load_model_with_paths(model.name, str(model.aircraft_dir), engine, os.path.join(root, "systems"))
+    for k in range(8):  # bundled models write JSBout*.csv into the working directory
+        try:
+            fdm.set_output_filename(k, os.devnull)
+        except Exception:  # noqa: BLE001 - JSBSim raises a bare error past the last output
+            break
+    fdm.set_dt(dt_s)
+    return fdm
+
+
+class JSBSimFleet:
+    """N trimmed aircraft in one ENU frame; arrays in, arrays out."""
+
+    def __init__(self, ids, models, frame: LocalFrame, start_en_m, altitude_m, heading_enu_rad, speed_mps, dt_s: float, seeds):
+        self.ids = tuple(ids)
+        self.frame = frame
+        self.dt_s = dt_s
+        start_en_m = np.asarray(start_en_m, dtype=float)
+        altitude_m = np.broadcast_to(np.asarray(altitude_m, dtype=float), (len(self.ids),)).copy()
+        lat, lon, _ = geodetic_above(frame, start_en_m[:, 0], start_en_m[:, 1], altitude_m)
+        convergence = north_convergence_rad(frame, np.radians(lat), np.radians(lon))
+        self.fdms = []
+        trims = []
+        for k, agent in enumerate(self.ids):
+            fdm = _new_fdm(models[k], dt_s)
+            pm = fdm.get_property_manager()
+            missing = [p for p in READ + WRITE + TRIM if not pm.hasNode(p)]
+            if missing:
+                raise SetupError(agent, f"model {models[k].name} lacks properties {', '.join(missing)}")
+            fdm["ic/lat-geod-deg"] = float(lat[k])
+            fdm["ic/long-gc-deg"] = float(lon[k])
+            fdm["ic/h-sl-ft"] = float(altitude_m[k]) / FT_M
+            # heading in the frame -> local true heading (meridians converge)
+            fdm["ic/psi-true-deg"] = math.degrees(float(heading_enu_rad[k]) - float(convergence[k])) % 360.0
+            fdm["ic/vt-kts"] = float(speed_mps[k]) / KT_MPS
+            fdm.run_ic()
+            fdm["propulsion/set-running"] = -1
+            try:
+                fdm["simulation/do_simple_trim"] = 1
+            except jsbsim.TrimFailureError:
+                raise SetupError(
+                    agent, f"trim failed for {models[k].name} at {float(speed_mps[k]):.1f} m/s, {altitude_m[k]:.0f} m"
+                ) from None
+            fdm.set_dt(dt_s)
+            # Every instance seeds its turbulence with 0 unless told otherwise.
+            fdm["simulation/randomseed"] = int(seeds[k])
+            trims.append([fdm[p] for p in TRIM])
+            self.fdms.append(fdm)
+        trims = np.array(trims)
+        self.trim = Trim(*(trims[:, c].copy() for c in range(trims.shape[1])))
+        managers = [f.get_property_manager() for f in self.fdms]
+        # flat lists of bound methods: one comprehension reads the whole fleet
+        self._getters = [pm.get_node(p).get_double_value for pm in managers for p in READ]
+        self._inner_getters = [pm.get_node(p).get_double_value for pm in managers for p in INNER]
+        self._setters = [pm.get_node(p).set_double_value for pm in managers for p in WRITE]
+        self._per_aircraft_setters = [tuple(pm.get_node(p).set_double_value for p in WRITE) for pm in managers]
+        self._per_aircraft_inner = [tuple(pm.get_node(p).get_double_value for p in INNER) for pm in managers]
+        self._runs = [f.run for f in self.fdms]
+        self.raw = None
+        self.read()
+
+    def read(self):
+        """Read every aircraft's state into ``self.raw`` (N, len(READ)) and derived SI arrays."""
+        raw = np.array([g() for g in self._getters]).reshape(len(self.fdms), len(READ))
+        self.raw = raw
+        ecef = raw[:, 0:3] * FT_M
+        enu = self.frame.ecef_to_enu(ecef)
+        lat, lon = raw[:, 3], raw[:, 4]
+        course_frame = raw[:, 7] + north_convergence_rad(self.frame, lat, lon)
+        phi, theta = raw[:, 8], raw[:, 9]
+        p, q, r = raw[:, 12], raw[:, 13], raw[:, 14]
+        psi_dot = (q * np.sin(phi) + r * np.cos(phi)) / np.cos(theta)
+        return FleetState(
+            position_enu_m=enu,
+            altitude_m=raw[:, 5] * FT_M,
+            agl_m=raw[:, 6] * FT_M,
+            theta_rad=np.pi / 2 - course_frame,  # the paper's heading: direction of motion, CCW from east
+            airspeed_mps=raw[:, 11] * FT_M,
+            bank_rad=phi,
+            pitch_rad=theta,
+            p_rad_s=p,
+            q_rad_s=q,
+            r_rad_s=r,
+            turn_rate_rad_s=-psi_dot,  # paper frame: u = -psi'
+            load_factor=raw[:, 15],
+        )
+
+    def read_inner(self):
+        """Only what the inner loops need, between law steps."""
+        return self._inner_state(np.array([g() for g in self._inner_getters]).reshape(len(self.fdms), len(INNER)))
+
+    @staticmethod
+    def _inner_state(raw):
+        return InnerState(
+            altitude_m=raw[:, 0] * FT_M,
+            bank_rad=raw[:, 1],
+            pitch_rad=raw[:, 2],
+            airspeed_mps=raw[:, 3] * FT_M,
+            p_rad_s=raw[:, 4],
+            q_rad_s=raw[:, 5],
+            r_rad_s=raw[:, 6],
+        )
+
+    def write(self, aileron, elevator, rudder, throttle):
+        values = np.stack((aileron, elevator, rudder, throttle), axis=1).ravel().tolist()
+        for setter, value in zip(self._setters, values):
+            setter(value)
+
+    def step(self, n_ticks: int = 1):
+        """Advance every aircraft ``n_ticks`` FDM steps.
+
+        Aircraft-major: each instance runs its ticks while its memory is hot.
+        The instances do not interact between two calls, so this gives the
+        same numbers as tick-major lockstep, bit for bit, at less cache cost.
+        """
+        for run in self._runs:
+            for _ in range(n_ticks):
+                run()
+
+    def fly(self, aileron, elevator, rudder, throttle, n_ticks: int):
+        """Write each aircraft's commands, run it ``n_ticks``, read its inner-loop state.
+
+        One pass over the fleet, aircraft by aircraft (see :meth:`step`).
+        """
+        values = np.stack((aileron, elevator, rudder, throttle), axis=1).tolist()
+        out = []
+        for setters, run, getters, row in zip(self._per_aircraft_setters, self._runs, self._per_aircraft_inner, values):
+            for setter, value in zip(setters, row):
+                setter(value)
+            for _ in range(n_ticks):
+                run()
+            out += [g() for g in getters]
+        return self._inner_state(np.array(out).reshape(len(self._runs), len(INNER)))
+
+
+@dataclass(frozen=True, eq=False)
+class InnerState:
+    altitude_m: np.ndarray
+    bank_rad: np.ndarray
+    pitch_rad: np.ndarray
+    airspeed_mps: np.ndarray
+    p_rad_s: np.ndarray
+    q_rad_s: np.ndarray
+    r_rad_s: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class FleetState:
+    position_enu_m: np.ndarray  # (N, 3)
+    altitude_m: np.ndarray  # above the ellipsoid (JSBSim h-sl)
+    agl_m: np.ndarray
+    theta_rad: np.ndarray
+    airspeed_mps: np.ndarray  # true airspeed
+    bank_rad: np.ndarray
+    pitch_rad: np.ndarray
+    p_rad_s: np.ndarray
+    q_rad_s: np.ndarray
+    r_rad_s: np.ndarray
+    turn_rate_rad_s: np.ndarray
+    load_factor: np.ndarray

@@ -1,0 +1,136 @@
+"""Inner loops: the law's unicycle command (u, v) to surfaces and throttle.
+
+Successive loop closure in the style of Beard & McLain, vectorized over
+aircraft (every parameter may be a per-aircraft array):
+
+    bank_from_turn_rate     phi_c = atan(psi'_c V / g) + integral of the turn-rate
+                            error (psi'_c = -u), within the bank and bank-rate limits
+    aileron_from_roll       PI on bank error, rate damping on p
+    pitch_from_altitude     PI on altitude error about the trim pitch
+    elevator_from_pitch     PD (JSBSim convention: positive elevator = nose down)
+    throttle_from_airspeed  PI with anti-windup (no integration into saturation)
+    rudder_from_yaw_rate    yaw damper about the coordinated-turn yaw rate g sin(phi)/V
+
+Every surface command is trim + correction: trim is the feed-forward.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.params import as_float_arrays, require
+
+G_MPS2 = 9.80665
+
+
+def _clip(x, lo, hi):
+    # np.clip's Python wrapper costs a few microseconds per call on small arrays
+    return np.minimum(np.maximum(x, lo), hi)
+
+
+@dataclass(frozen=True, eq=False)
+class AutopilotGains:
+    bank_max_rad: float
+    bank_rate_max_rad_s: float
+    turn_ki: float  # rad of bank per rad of accumulated turn-rate error (removes sideslip bias)
+    roll_kp: float  # aileron per rad of bank error
+    roll_ki: float  # aileron per rad s
+    roll_kd: float  # aileron per rad/s of roll rate
+    pitch_kp: float  # elevator per rad of pitch error
+    pitch_kd: float  # elevator per rad/s of pitch rate
+    pitch_max_rad: float  # pitch command limit about trim
+    altitude_kp: float  # rad of pitch per m
+    altitude_ki: float  # rad of pitch per m s
+    airspeed_kp: float  # throttle per m/s
+    airspeed_ki: float  # throttle per m
+    yaw_kr: float  # rudder per rad/s of yaw-rate error
+
+    def __post_init__(self):
+        as_float_arrays(self)
+        require(self, "bank_max_rad", (self.bank_max_rad > 0) & (self.bank_max_rad < np.pi / 2), "a bank limit in (0, 90) deg")
+        require(self, "bank_rate_max_rad_s", self.bank_rate_max_rad_s > 0, "a bank-rate limit > 0")
+        require(self, "pitch_max_rad", (self.pitch_max_rad > 0) & (self.pitch_max_rad < np.pi / 2), "a pitch limit in (0, 90) deg")
+        for name in ("turn_ki", "roll_kp", "roll_ki", "roll_kd", "pitch_kp", "pitch_kd", "altitude_kp", "altitude_ki", "airspeed_kp", "airspeed_ki", "yaw_kr"):
+            require(self, name, getattr(self, name) >= 0, "a gain >= 0")
+
+
+@dataclass(frozen=True, eq=False)
+class AutopilotState:
+    """Integrators and the rate-limited bank command, per aircraft."""
+
+    bank_cmd_rad: np.ndarray
+    turn_integral: np.ndarray
+    roll_integral: np.ndarray
+    altitude_integral: np.ndarray
+    airspeed_integral: np.ndarray
+
+    @staticmethod
+    def initial(n: int, bank_rad=0.0):
+        z = np.zeros(n)
+        return AutopilotState(np.broadcast_to(bank_rad, (n,)).astype(float), z, z.copy(), z.copy(), z.copy())
+
+
+@dataclass(frozen=True, eq=False)
+class Surfaces:
+    aileron: np.ndarray
+    elevator: np.ndarray
+    rudder: np.ndarray
+    throttle: np.ndarray
+    bank_limited: np.ndarray  # the bank or bank-rate limit cut the demanded bank
+
+
+def heading_rate(meas):
+    """psi' from body rates and attitude (Euler kinematics), rad/s clockwise."""
+    return (meas.q_rad_s * np.sin(meas.bank_rad) + meas.r_rad_s * np.cos(meas.bank_rad)) / np.cos(meas.pitch_rad)
+
+
+def bank_from_turn_rate(u_rad_s, meas, V, state, gains: AutopilotGains, dt_s):
+    """Coordinated-turn bank for turn rate u (paper frame: u < 0 is a right turn, positive bank).
+
+    Returns the rate-limited bank command, the new turn-rate integral and
+    where the bank or bank-rate limit cut the demand (the integral then holds).
+    """
+    psi_rate_cmd = -u_rad_s
+    integral = state.turn_integral + (psi_rate_cmd - heading_rate(meas)) * dt_s
+    demanded = np.arctan(psi_rate_cmd * V / G_MPS2) + gains.turn_ki * integral
+    clipped = _clip(demanded, -gains.bank_max_rad, gains.bank_max_rad)
+    step = gains.bank_rate_max_rad_s * dt_s
+    bank = _clip(clipped, state.bank_cmd_rad - step, state.bank_cmd_rad + step)
+    limited = bank != demanded
+    return bank, np.where(limited, state.turn_integral, integral), limited
+
+
+def autopilot_step(state: AutopilotState, gains: AutopilotGains, trim, u_cmd, v_cmd, altitude_ref_m, meas, dt_s):
+    """One autopilot step; ``meas`` has bank, pitch, p, q, r, airspeed, altitude arrays."""
+    V = np.maximum(meas.airspeed_mps, 1.0)  # guards the divisions; a stalled aircraft is caught elsewhere
+    bank_c, turn_i, bank_limited = bank_from_turn_rate(u_cmd, meas, V, state, gains, dt_s)
+
+    # aileron_from_roll
+    bank_err = bank_c - meas.bank_rad
+    roll_i = state.roll_integral + bank_err * dt_s
+    aileron_raw = trim.aileron + gains.roll_kp * bank_err + gains.roll_ki * roll_i - gains.roll_kd * meas.p_rad_s
+    aileron = _clip(aileron_raw, -1.0, 1.0)
+    roll_i = np.where(aileron == aileron_raw, roll_i, state.roll_integral)  # anti-windup
+
+    # pitch_from_altitude, elevator_from_pitch
+    alt_err = altitude_ref_m - meas.altitude_m
+    alt_i = state.altitude_integral + alt_err * dt_s
+    pitch_raw = gains.altitude_kp * alt_err + gains.altitude_ki * alt_i
+    pitch_dev = _clip(pitch_raw, -gains.pitch_max_rad, gains.pitch_max_rad)
+    alt_i = np.where(pitch_dev == pitch_raw, alt_i, state.altitude_integral)
+    pitch_err = trim.pitch_rad + pitch_dev - meas.pitch_rad
+    elevator = _clip(trim.elevator - gains.pitch_kp * pitch_err + gains.pitch_kd * meas.q_rad_s, -1.0, 1.0)
+
+    # throttle_from_airspeed
+    v_err = v_cmd - meas.airspeed_mps
+    v_i = state.airspeed_integral + v_err * dt_s
+    throttle_raw = trim.throttle + gains.airspeed_kp * v_err + gains.airspeed_ki * v_i
+    throttle = _clip(throttle_raw, 0.0, 1.0)
+    v_i = np.where(throttle == throttle_raw, v_i, state.airspeed_integral)
+
+    # rudder_from_yaw_rate: damp r about the steady coordinated-turn body yaw rate
+    r_ref = G_MPS2 * np.sin(meas.bank_rad) / V
+    rudder = _clip(trim.rudder + gains.yaw_kr * (meas.r_rad_s - r_ref), -1.0, 1.0)
+
+    new_state = AutopilotState(bank_c, turn_i, roll_i, alt_i, v_i)
+    return new_state, Surfaces(aileron, elevator, rudder, throttle, bank_limited)

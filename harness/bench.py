@@ -1,0 +1,65 @@
+"""Benchmarks (``harness bench 6dof``): wall time, measured, never asserted by tests.
+
+Bare JSBSim stepping and the full harness are timed side by side in one
+process, on the same aircraft, trimmed the same way, for the same ticks:
+bare steps every FDM with its trim inputs held; the harness flies the law,
+the autopilots and the metrics. Setup (model load, trim) is excluded from
+both. Each figure is the best of ``repeats`` runs, alternating the two so
+that machine noise hits both alike.
+"""
+
+import time
+
+from harness.encounters import random_airspace
+from harness.scaling import physical_scenario
+from harness.scenario import fleet_of, scenario_from_table
+from harness.simulation import simulate
+from harness.worlds import SixDofWorld
+
+
+def bench_scenario(n_aircraft: int, aircraft: str, duration_s: float, seed: int = 1):
+    """A random airspace of ``n_aircraft`` at the paper's density, flown for ``duration_s``."""
+    raw = random_airspace(seed, n_aircraft, arena_m=20.0 * n_aircraft**0.5 + 20.0, tick_rate_hz=120, duration_s=1.0)
+    raw["agent_defaults"]["aircraft"] = aircraft
+    paper = scenario_from_table(raw)
+    physical = physical_scenario(paper, [])
+    ticks = round(duration_s * physical.simulation.tick_rate_hz)
+    sim = type(physical.simulation)(duration_s=ticks / physical.simulation.tick_rate_hz, tick_rate_hz=physical.simulation.tick_rate_hz)
+    return type(physical)(**{**physical.__dict__, "simulation": sim})
+
+
+def bare_seconds(scenario) -> float:
+    """The same FDMs stepped on the harness's schedule (aircraft-major blocks of one
+    autopilot period), with nothing else: no reads, writes, law or metrics."""
+    world = SixDofWorld(scenario, fleet_of(scenario), seeds=range(1, len(scenario.agents) + 1))
+    block = world.ap_every
+    started = time.perf_counter()
+    for _ in range(scenario.n_ticks // block):
+        world.fleet.step(block)
+    return time.perf_counter() - started
+
+
+def harness_seconds(scenario) -> float:
+    result = simulate(scenario, "6dof")
+    if result.failure is not None:
+        raise RuntimeError(f"benchmark run failed: {result.failure}")
+    return result.loop_wall_s
+
+
+def bench_6dof(sizes=(1, 10, 50), aircraft: str = "c172p", duration_s: float = 30.0, repeats: int = 3, out=print):
+    out(f"6-DOF benchmark: {aircraft}, {duration_s:g} s simulated per run, FDM 120 Hz, law 20 Hz, best of {repeats}")
+    out(f"{'aircraft':>8}  {'ticks':>6}  {'bare s':>8}  {'harness s':>9}  {'ratio':>6}  {'bare us/ac-tick':>15}  {'overhead us/law step':>20}")
+    rows = []
+    for n in sizes:
+        scenario = bench_scenario(n, aircraft, duration_s)
+        bare, full = [], []
+        for _ in range(repeats):
+            bare.append(bare_seconds(scenario))
+            full.append(harness_seconds(scenario))
+        b, h = min(bare), min(full)
+        law_steps = scenario.n_ticks // scenario.law_every_ticks
+        rows.append((n, b, h))
+        out(
+            f"{n:>8}  {scenario.n_ticks:>6}  {b:>8.3f}  {h:>9.3f}  {h / b:>6.2f}  {b / scenario.n_ticks / n * 1e6:>15.2f}  {(h - b) / law_steps * 1e6:>20.1f}"
+        )
+    return rows

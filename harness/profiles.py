@@ -1,0 +1,136 @@
+"""Aircraft profiles: one TOML file per aircraft type in ``aircraft/profiles/``.
+
+A profile names the JSBSim model and gives what the harness needs to fly it
+under the law: the speed band and speed scale, bank and bank-rate limits,
+default collision radius and altitude, divergence limits and the inner-loop
+gains. The turn-rate limit is derived, never stored: ``g tan(phi_max) / V``.
+"""
+
+import math
+import tomllib
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+from aircraft.jsbsim_fleet import G_MPS2, JSBSimModel
+from controllers.autopilot import AutopilotGains
+from harness.schema import ABSENT, ConfigError, Problem, build, setting
+
+AIRCRAFT_DIR = Path(__file__).resolve().parent.parent / "aircraft"
+PROFILE_DIR = AIRCRAFT_DIR / "profiles"
+MODEL_DIR = AIRCRAFT_DIR / "models"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Model:
+    jsbsim_name: str = setting(doc="JSBSim model name")
+    source: str = setting("bundled", choices=("bundled", "project"), doc="`bundled` with the jsbsim package, or `project`: aircraft/models/")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Envelope:
+    v_min_mps: float = setting(gt=0, unit="m/s", doc="lowest airspeed the autopilot may be asked to hold")
+    v_max_mps: float = setting(gt=0, unit="m/s", doc="highest airspeed the autopilot may be asked to hold")
+    cruise_mps: float = setting(gt=0, unit="m/s", doc="speed scale: the paper's Vmax = 1 maps to this")
+    bank_max_deg: float = setting(gt=0, lt=90, unit="deg", doc="bank limit of the turn command")
+    bank_rate_max_dps: float = setting(gt=0, unit="deg/s", doc="bank-rate limit of the turn command")
+
+    def cross_checks(self):
+        if not self.v_min_mps <= self.cruise_mps <= self.v_max_mps:
+            yield "cruise_mps", self.cruise_mps, f"a number in [v_min_mps, v_max_mps] = [{self.v_min_mps:g}, {self.v_max_mps:g}] (m/s)"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Defaults:
+    collision_radius_m: float = setting(gt=0, unit="m", doc="collision radius; also the paper's length unit for this aircraft")
+    altitude_m: float = setting(gt=0, unit="m", doc="cruise altitude above the ellipsoid")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Limits:
+    min_agl_m: float = setting(ge=0, unit="m", doc="below this height above ground: ground impact")
+    max_bank_deg: float = setting(gt=0, le=180, unit="deg", doc="attitude limit: a larger bank is a loss of control")
+    max_pitch_deg: float = setting(gt=0, le=90, unit="deg", doc="attitude limit on pitch")
+    max_load_factor: float = setting(gt=1, doc="structural limit, positive g")
+    min_load_factor: float = setting(lt=1, doc="structural limit, negative g")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Gains:
+    turn_ki: float = setting(ge=0, unit="1/s", doc="bank per accumulated turn-rate error")
+    roll_kp: float = setting(ge=0, unit="1/rad")
+    roll_ki: float = setting(ge=0, unit="1/(rad s)")
+    roll_kd: float = setting(ge=0, unit="s/rad")
+    pitch_kp: float = setting(ge=0, unit="1/rad")
+    pitch_kd: float = setting(ge=0, unit="s/rad")
+    pitch_max_deg: float = setting(gt=0, lt=90, unit="deg")
+    altitude_kp: float = setting(ge=0, unit="rad/m")
+    altitude_ki: float = setting(ge=0, unit="rad/(m s)")
+    airspeed_kp: float = setting(ge=0, unit="1/(m/s)")
+    airspeed_ki: float = setting(ge=0, unit="1/m")
+    yaw_kr: float = setting(ge=0, unit="s/rad")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Profile:
+    name: str = setting(doc="profile name, as agents name it in `aircraft`")
+    description: str = setting("")
+    model: Model = setting()
+    envelope: Envelope = setting()
+    defaults: Defaults = setting()
+    limits: Limits = setting()
+    gains: Gains = setting()
+
+    def turn_rate_limit_rad_s(self, speed_mps: float) -> float:
+        """Steady coordinated turn at the bank limit: g tan(phi_max) / V."""
+        return G_MPS2 * math.tan(math.radians(self.envelope.bank_max_deg)) / speed_mps
+
+    def jsbsim_model(self) -> JSBSimModel:
+        if self.model.source == "bundled":
+            return JSBSimModel(self.model.jsbsim_name)
+        return JSBSimModel(self.model.jsbsim_name, MODEL_DIR / "aircraft", MODEL_DIR / "engine")
+
+    def autopilot_gains(self) -> AutopilotGains:
+        g, e = self.gains, self.envelope
+        return AutopilotGains(
+            bank_max_rad=math.radians(e.bank_max_deg),
+            bank_rate_max_rad_s=math.radians(e.bank_rate_max_dps),
+            turn_ki=g.turn_ki,
+            roll_kp=g.roll_kp,
+            roll_ki=g.roll_ki,
+            roll_kd=g.roll_kd,
+            pitch_kp=g.pitch_kp,
+            pitch_kd=g.pitch_kd,
+            pitch_max_rad=math.radians(g.pitch_max_deg),
+            altitude_kp=g.altitude_kp,
+            altitude_ki=g.altitude_ki,
+            airspeed_kp=g.airspeed_kp,
+            airspeed_ki=g.airspeed_ki,
+            yaw_kr=g.yaw_kr,
+        )
+
+
+def available_profiles() -> tuple[str, ...]:
+    return tuple(sorted(p.stem for p in PROFILE_DIR.glob("*.toml")))
+
+
+def load_profile_file(path: Path) -> Profile:
+    try:
+        with open(path, "rb") as fh:
+            raw = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(str(path), [Problem("", ABSENT, "no such aircraft profile")]) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), [Problem("", ABSENT, f"not valid TOML: {exc}")]) from None
+    problems: list[Problem] = []
+    profile = build(Profile, raw, "", problems)
+    if profile is not None and profile.name != path.stem:
+        problems.append(Problem("name", profile.name, f'the file stem "{path.stem}"'))
+    if problems:
+        raise ConfigError(str(path), problems)
+    return profile
+
+
+@cache
+def load_profile(name: str) -> Profile:
+    return load_profile_file(PROFILE_DIR / f"{name}.toml")

@@ -1,0 +1,156 @@
+"""Worlds: a fleet of plants behind one interface, so every mode shares one loop.
+
+A world is observed at law steps, takes the law's (u, v) command, holds it,
+and advances to the next law step. The unicycle world steps exact arcs each
+tick; the 6-DOF world runs its autopilot at ``sixdof.autopilot_rate_hz`` and
+every FDM at the tick rate in between.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from aircraft.geodesy import LocalFrame
+from aircraft.jsbsim_fleet import G_MPS2, JSBSimFleet
+from aircraft.unicycle import UnicycleLimits, UnicyclePlant
+from controllers.autopilot import AutopilotGains, AutopilotState, autopilot_step
+from harness.profiles import load_profile
+from harness.scenario import Fleet, Scenario
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    tick: int
+    position_m: np.ndarray  # horizontal ENU (N, 2): what the 2-D law sees
+    theta_rad: np.ndarray
+    speed_mps: np.ndarray
+    turn_rate_rad_s: np.ndarray  # achieved
+    altitude_m: np.ndarray | None = None  # 6-DOF only from here on
+    position_3d_m: np.ndarray | None = None
+    bank_rad: np.ndarray | None = None
+    load_factor: np.ndarray | None = None
+
+
+class UnicycleWorld:
+    def __init__(self, scenario: Scenario, fleet: Fleet):
+        limits = UnicycleLimits(v_min_mps=fleet.v_min_mps, v_max_mps=fleet.v_max_mps, turn_rate_max_rad_s=fleet.turn_rate_max_rad_s)
+        self.plant = UnicyclePlant(fleet.start_m, fleet.theta0_rad, limits, scenario.dt_s)
+        n = len(fleet.ids)
+        self.u_cmd, self.v_cmd = np.zeros(n), fleet.v_max_mps.copy()
+        self.limited_ticks = np.zeros(n, dtype=np.int64)
+
+    def observe(self) -> Observation:
+        s = self.plant.state
+        return Observation(s.tick, s.position_m, s.theta_rad, s.speed_mps, s.turn_rate_rad_s)
+
+    def command(self, u_rad_s, v_mps):
+        self.u_cmd, self.v_cmd = u_rad_s, v_mps
+
+    def advance(self, n_ticks: int):
+        count = np.zeros_like(self.limited_ticks)
+        for _ in range(n_ticks):
+            _, _, limited = self.plant.step(self.u_cmd, self.v_cmd)
+            count += limited
+        self.limited_ticks = count
+
+    def failure(self, obs: Observation):
+        """(agent index, cause) of the first diverged agent, or None."""
+        bad = ~np.isfinite(obs.position_m).all(axis=1) | ~np.isfinite(obs.theta_rad)
+        return (int(np.argmax(bad)), "non-finite state (NaN or inf)") if bad.any() else None
+
+
+class SixDofWorld:
+    """JSBSim aircraft under the vectorized autopilot, in one ENU frame."""
+
+    def __init__(self, scenario: Scenario, fleet: Fleet, seeds):
+        self.ap_every = scenario.simulation.tick_rate_hz // scenario.sixdof.autopilot_rate_hz
+        self.dt_ap = self.ap_every * scenario.dt_s
+        self.profiles = [load_profile(a.aircraft) for a in scenario.agents]
+        altitude = scenario.sixdof.altitude_m or max(p.defaults.altitude_m for p in self.profiles)
+        n = len(fleet.ids)
+        self.altitude_ref_m = np.full(n, altitude)
+        frame = LocalFrame(scenario.sixdof.origin_lat_deg, scenario.sixdof.origin_lon_deg, 0.0)
+        self.fleet = JSBSimFleet(
+            fleet.ids,
+            [p.jsbsim_model() for p in self.profiles],
+            frame,
+            fleet.start_m,
+            self.altitude_ref_m,
+            math.pi / 2 - fleet.theta0_rad,
+            fleet.v_max_mps,
+            scenario.dt_s,
+            seeds,
+        )
+        gains = [p.autopilot_gains() for p in self.profiles]
+        self.gains = AutopilotGains(**{f: np.array([getattr(g, f) for g in gains]) for f in AutopilotGains.__dataclass_fields__})
+        self.limits = np.array(
+            [
+                (p.limits.min_agl_m, math.radians(p.limits.max_bank_deg), math.radians(p.limits.max_pitch_deg), p.limits.max_load_factor, p.limits.min_load_factor)
+                for p in self.profiles
+            ]
+        )
+        self.limits_by_kind = tuple(self.limits.T.copy())
+        self.ap_state = AutopilotState.initial(n)
+        self.turn_rate_max_rad_s = fleet.turn_rate_max_rad_s
+        self._clipped = np.zeros(n, dtype=bool)
+        self.u_cmd, self.v_cmd = np.zeros(n), fleet.v_max_mps.copy()
+        self.limited_ticks = np.zeros(n, dtype=np.int64)
+        self.tick = 0
+        self.state = self.fleet.read()
+
+    def observe(self) -> Observation:
+        s = self.state
+        return Observation(
+            self.tick, s.position_enu_m[:, :2], s.theta_rad, s.airspeed_mps, s.turn_rate_rad_s, s.altitude_m, s.position_enu_m, s.bank_rad, s.load_factor
+        )
+
+    def command(self, u_rad_s, v_mps):
+        # the agent's own turn-rate limit, as the unicycle applies it; the bank limit acts in the autopilot
+        self.u_cmd = np.minimum(np.maximum(u_rad_s, -self.turn_rate_max_rad_s), self.turn_rate_max_rad_s)
+        self._clipped = self.u_cmd != u_rad_s
+        self.v_cmd = v_mps
+
+    def turn_rate_limit(self, obs: Observation):
+        """What the bank limit allows at the current airspeed: g tan(phi_max) / V."""
+        return G_MPS2 * np.tan(self.gains.bank_max_rad) / np.maximum(obs.speed_mps, 1.0)
+
+    def advance(self, n_ticks: int):
+        """Autopilot steps on fresh inner-loop measurements, FDMs at every tick between."""
+        count = np.zeros_like(self.limited_ticks)
+        meas = self.state
+        for _ in range(n_ticks // self.ap_every):
+            self.ap_state, surfaces = autopilot_step(
+                self.ap_state, self.gains, self.fleet.trim, self.u_cmd, self.v_cmd, self.altitude_ref_m, meas, self.dt_ap
+            )
+            count += surfaces.bank_limited | self._clipped
+            meas = self.fleet.fly(surfaces.aileron, surfaces.elevator, surfaces.rudder, surfaces.throttle, self.ap_every)
+        self.limited_ticks = count * self.ap_every
+        self.tick += n_ticks
+        self.state = self.fleet.read()
+
+    def failure(self, obs: Observation):
+        s = self.state
+        min_agl, max_bank, max_pitch, max_n, min_n = self.limits_by_kind
+        finite = np.isfinite(self.fleet.raw).all(axis=1)
+        bad = (
+            ~finite,
+            s.agl_m < min_agl,
+            np.abs(s.bank_rad) > max_bank,
+            np.abs(s.pitch_rad) > max_pitch,
+            (s.load_factor > max_n) | (s.load_factor < min_n),
+        )
+        if not np.any(bad):  # the common case: one test, no messages built
+            return None
+        causes = (
+            lambda k: "non-finite state (NaN or inf) from JSBSim",
+            lambda k: f"ground impact: {s.agl_m[k]:.1f} m above ground (limit {min_agl[k]:g} m)",
+            lambda k: f"attitude limit: bank {math.degrees(s.bank_rad[k]):.1f} deg (limit {math.degrees(max_bank[k]):g})",
+            lambda k: f"attitude limit: pitch {math.degrees(s.pitch_rad[k]):.1f} deg (limit {math.degrees(max_pitch[k]):g})",
+            lambda k: f"structural limit: load factor {s.load_factor[k]:.2f} g (limits {min_n[k]:g} to {max_n[k]:g})",
+        )
+        for flags, cause in zip(bad, causes):
+            if flags.any():
+                k = int(np.argmax(flags))
+                return k, cause(k)
+        return None
