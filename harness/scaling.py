@@ -11,10 +11,7 @@ The paper's parameters are for an agent of radius 1 and speed Vmax = 1
     rates    x S / L    (K, turn-rate thresholds)
 
 so positions, waypoints, r, Rs, Ra, Rp and the acceptance radius scale by L,
-each agent's Vmin and Vmax by its own S_i, K by S / L. The waypoint
-acceptance radius is at least the largest turn radius of the fleet at its
-bank limit and Vmax, V^2 / (g tan phi_max): an aircraft cannot hit a point
-inside its turn circle and would orbit its destination for ever. Each agent's turn
+each agent's Vmin and Vmax by its own S_i, K by S / L. Each agent's turn
 rate is then limited by its aircraft, g tan(phi_max) / Vmax_i (the unicycle
 twin uses the same limit, so a twin run isolates the dynamics).
 """
@@ -72,7 +69,6 @@ def physical_scenario(scenario: Scenario, problems: list[Problem]) -> Scenario:
             )
         )
     law, sensing, blocked, expect = scenario.law, scenario.sensing, scenario.blocked, scenario.expect
-    turn_radius_m = max(a.v_max_mps / math.radians(a.turn_rate_limit_dps) for a in agents)
 
     def times(value):
         return None if value is None else value * time
@@ -86,7 +82,7 @@ def physical_scenario(scenario: Scenario, problems: list[Problem]) -> Scenario:
             K_per_s=law.K_per_s * rate,
             Rp_m=law.Rp_m * length,
             Ra_m=law.Ra_m * length,
-            waypoint_accept_m=max(law.waypoint_accept_m * length, turn_radius_m),
+            waypoint_accept_m=law.waypoint_accept_m * length,
         ),
         agents=tuple(agents),
         blocked=dataclasses.replace(blocked, turn_rate_max_dps=blocked.turn_rate_max_dps * rate, hold_s=blocked.hold_s * time),

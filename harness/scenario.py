@@ -341,6 +341,7 @@ class Fleet:
     v_min_mps: np.ndarray
     v_max_mps: np.ndarray
     turn_rate_max_rad_s: np.ndarray  # inf where unlimited
+    accept_radius_m: np.ndarray  # waypoint acceptance, at least the turn radius (see README)
 
     @property
     def route_length_m(self) -> np.ndarray:
@@ -356,9 +357,14 @@ def heading_to_theta(heading_deg):
 
 
 def fleet_of(scenario: Scenario) -> Fleet:
+    """The runtime view; each agent's acceptance radius is at least its turn radius
+    ``Vmax / u_max``: a turn-limited agent cannot hit a point inside its turn circle
+    and would orbit its destination for ever."""
     agents = scenario.agents
     width = max(len(a.waypoints_m) for a in agents)
     waypoints = np.array([list(a.waypoints_m) + [a.waypoints_m[-1]] * (width - len(a.waypoints_m)) for a in agents], dtype=float)
+    turn_max = np.array([math.inf if a.turn_rate_limit_dps is None else math.radians(a.turn_rate_limit_dps) for a in agents])
+    v_max = np.array([a.v_max_mps for a in agents], dtype=float)
     return Fleet(
         ids=tuple(a.id for a in agents),
         start_m=np.array([a.start_m for a in agents], dtype=float),
@@ -367,10 +373,9 @@ def fleet_of(scenario: Scenario) -> Fleet:
         n_waypoints=np.array([len(a.waypoints_m) for a in agents]),
         radius_m=np.array([a.radius_m for a in agents], dtype=float),
         v_min_mps=np.array([a.v_min_mps for a in agents], dtype=float),
-        v_max_mps=np.array([a.v_max_mps for a in agents], dtype=float),
-        turn_rate_max_rad_s=np.array(
-            [math.inf if a.turn_rate_limit_dps is None else math.radians(a.turn_rate_limit_dps) for a in agents]
-        ),
+        v_max_mps=v_max,
+        turn_rate_max_rad_s=turn_max,
+        accept_radius_m=np.maximum(scenario.law.waypoint_accept_m, v_max / turn_max),
     )
 
 

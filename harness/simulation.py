@@ -152,7 +152,7 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
             break
         if tick % scenario.law_every_ticks == 0:
             new_leg = advance_waypoints(
-                q, leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m, scenario.law.waypoint_accept_m, leg_ends
+                q, leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m, fleet.accept_radius_m, leg_ends
             )
             if not np.array_equal(new_leg, leg):
                 leg = new_leg

@@ -140,3 +140,17 @@ def test_unicycle_intrusion_diagnosis_names_the_turn_rate_limit():
     (episode,) = [e for p in s["pairs"] for e in p["intrusions"]]
     assert episode["diagnosis"]["cause"] == "turn-rate limit"
     assert episode["diagnosis"]["approach_start_s"] < episode["start_s"]
+
+
+def test_a_mixed_fleet_flies_each_aircraft_at_its_own_speed_scale():
+    scenario = load_scenario(SCENARIOS / "paper_head_on.toml", ["agents[0].aircraft=c172p", "agents[1].aircraft=aerosonde"])
+    s = run_scenario(scenario, "6dof")
+    assert s["scaling"]["length_scale_m"] == 150.0  # the larger radius of the two types
+    assert s["scaling"]["speed_scale_mps"] == {"west": 55.0, "east": 25.0}
+    assert s["scaling"]["time_scale_s"] == pytest.approx(150.0 / 25.0)  # the slower type sets the clock
+    west, east = s["agents"]
+    assert (west["aircraft"], east["aircraft"]) == ("c172p", "aerosonde")
+    assert s["intrusions"] == 0 and s["all_arrived"]
+    # each arrives after flying close to its straight route (acceptance radius: its own turn radius)
+    assert 1.0 < west["path_ratio"] < 1.1 and 1.0 < east["path_ratio"] < 1.05
+    assert west["arrival_time_s"] < east["arrival_time_s"]  # the Cessna is twice as fast
