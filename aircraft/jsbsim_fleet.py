@@ -12,6 +12,7 @@ airspeed changes the airspeed), then ``run_ic``, engines running, full trim.
 
 import math
 import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,7 +99,7 @@ class _QuietLogger(jsbsim.FGLogger):
 
     def message(self, message):
         if getattr(self, "_show", False):
-            print(message, end="", flush=True, file=__import__("sys").stderr)
+            print(message, end="", flush=True, file=sys.stderr)
 
     def format(self, fmt):
         pass

@@ -8,7 +8,7 @@ gains. The turn-rate limit is derived, never stored: ``g tan(phi_max) / V``.
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cache
 from pathlib import Path
 
@@ -92,21 +92,12 @@ class Profile:
 
     def autopilot_gains(self) -> AutopilotGains:
         g, e = self.gains, self.envelope
+        same_name = {f.name: getattr(g, f.name) for f in fields(Gains) if f.name != "pitch_max_deg"}
         return AutopilotGains(
             bank_max_rad=math.radians(e.bank_max_deg),
             bank_rate_max_rad_s=math.radians(e.bank_rate_max_dps),
-            turn_ki=g.turn_ki,
-            roll_kp=g.roll_kp,
-            roll_ki=g.roll_ki,
-            roll_kd=g.roll_kd,
-            pitch_kp=g.pitch_kp,
-            pitch_kd=g.pitch_kd,
             pitch_max_rad=math.radians(g.pitch_max_deg),
-            altitude_kp=g.altitude_kp,
-            altitude_ki=g.altitude_ki,
-            airspeed_kp=g.airspeed_kp,
-            airspeed_ki=g.airspeed_ki,
-            yaw_kr=g.yaw_kr,
+            **same_name,
         )
 
 

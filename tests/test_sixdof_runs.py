@@ -81,7 +81,10 @@ def test_speed_band_outside_the_envelope_is_bad_input():
 
 def test_6dof_runs_are_bit_for_bit_reproducible(tmp_path):
     for out in ("a", "b"):
-        assert harness("run", SCENARIOS / "paper_head_on.toml", "--mode", "6dof", "--out", tmp_path / out).returncode == 0
+        r = harness("run", SCENARIOS / "paper_head_on.toml", "--mode", "6dof", "--out", tmp_path / out, cwd=tmp_path)
+        assert r.returncode == 0
+        assert r.stderr == ""  # JSBSim's banner and chatter are silenced
+    assert not list(tmp_path.glob("*.csv"))  # and it writes no JSBout*.csv into the working directory
     assert (tmp_path / "a" / "paper_head_on" / "summary.json").read_bytes() == (tmp_path / "b" / "paper_head_on" / "summary.json").read_bytes()
 
 
