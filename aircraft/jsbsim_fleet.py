@@ -195,7 +195,8 @@ class JSBSimFleet:
         ecef = raw[:, 0:3] * FT_M
         enu = self.frame.ecef_to_enu(ecef)
         lat, lon = raw[:, 3], raw[:, 4]
-        course_frame = raw[:, 7] + north_convergence_rad(self.frame, lat, lon)
+        convergence = north_convergence_rad(self.frame, lat, lon)
+        course_frame = raw[:, 7] + convergence
         phi, theta = raw[:, 8], raw[:, 9]
         p, q, r = raw[:, 12], raw[:, 13], raw[:, 14]
         psi_dot = (q * np.sin(phi) + r * np.cos(phi)) / np.cos(theta)
@@ -204,6 +205,7 @@ class JSBSimFleet:
             altitude_m=raw[:, 5] * FT_M,
             agl_m=raw[:, 6] * FT_M,
             theta_rad=np.pi / 2 - course_frame,  # the paper's heading: direction of motion, CCW from east
+            yaw_rad=np.pi / 2 - (raw[:, 10] + convergence),  # where the nose points, CCW from east
             airspeed_mps=raw[:, 11] * FT_M,
             bank_rad=phi,
             pitch_rad=theta,
@@ -279,6 +281,7 @@ class FleetState:
     altitude_m: np.ndarray  # above the ellipsoid (JSBSim h-sl)
     agl_m: np.ndarray
     theta_rad: np.ndarray
+    yaw_rad: np.ndarray
     airspeed_mps: np.ndarray  # true airspeed
     bank_rad: np.ndarray
     pitch_rad: np.ndarray

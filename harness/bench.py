@@ -63,3 +63,34 @@ def bench_6dof(sizes=(1, 10, 50), aircraft: str = "c172p", duration_s: float = 3
             f"{n:>8}  {scenario.n_ticks:>6}  {b:>8.3f}  {h:>9.3f}  {h / b:>6.2f}  {b / scenario.n_ticks / n * 1e6:>15.2f}  {(h - b) / law_steps * 1e6:>20.1f}"
         )
     return rows
+
+
+def bench_record(n_aircraft: int = 10, aircraft: str = "aerosonde", duration_s: float = 300.0, repeats: int = 2, out=print):
+    """Recording cost at the default rate: added wall time and file size per aircraft-minute."""
+    import tempfile
+    from pathlib import Path
+
+    from harness.recording import Recording, WorldRecorder
+
+    scenario = bench_scenario(n_aircraft, aircraft, duration_s)
+    fleet = fleet_of(scenario)
+    altitude = 1000.0
+    plain, recorded, size = [], [], 0
+    for _ in range(repeats):
+        started = time.perf_counter()
+        simulate(scenario, "6dof")
+        plain.append(time.perf_counter() - started)
+        with tempfile.TemporaryDirectory() as tmp:
+            started = time.perf_counter()
+            recording = Recording(Path(tmp), scenario, "6dof", scenario.law_every_ticks)
+            simulate(scenario, "6dof", recorder=WorldRecorder(recording, scenario, fleet, altitude_m=altitude))
+            recording.close()
+            recorded.append(time.perf_counter() - started)
+            size = (Path(tmp) / "recording.rrd").stat().st_size
+    p, r = min(plain), min(recorded)
+    per_minute = size / (n_aircraft * scenario.simulation.duration_s / 60.0) / 2**20
+    out(f"recording benchmark: {n_aircraft} x {aircraft}, {scenario.simulation.duration_s:g} s, recorded at the law rate ({scenario.sensing.rate_hz} Hz), best of {repeats}")
+    out(f"  run without recording {p:8.2f} s")
+    out(f"  run with recording    {r:8.2f} s   (+{(r / p - 1) * 100:.1f} %; target <= 10 %)")
+    out(f"  recording size        {size / 2**20:8.2f} MiB = {per_minute:.3f} MiB per aircraft-minute (target <= 1)")
+    return p, r, per_minute

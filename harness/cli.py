@@ -5,15 +5,20 @@ not (or the run failed), 2 on bad input (with a message, never a traceback).
 """
 
 import argparse
+import os
+import signal
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 from harness.scenario import load_scenario
 from harness.simulation import MODES
-from harness.schema import ConfigError
+from harness.schema import ABSENT, ConfigError, Problem
 
 EXIT_OK, EXIT_EXPECT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_SKIPPED = 3  # snapshot: no Vulkan renderer on this machine
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,6 +42,11 @@ def _progress_printer(label: str):
     return show
 
 
+def _terminate(signum, frame):
+    # SIGTERM unwinds like SIGINT does, so recordings are closed, not truncated
+    raise SystemExit(128 + signum)
+
+
 def cmd_run(args) -> int:
     from harness.run import run_scenario
     from harness.summary import render, write_json_atomic
@@ -44,14 +54,66 @@ def cmd_run(args) -> int:
     scenario = load_scenario(args.scenario, args.set)
     started = time.monotonic()
     progress = _progress_printer(scenario.name)
-    summary = run_scenario(scenario, args.mode, str(args.scenario), args.set, progress=progress)
+    out_dir = Path(args.out) / scenario.name
+    record_dir = None if args.no_record else out_dir
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        summary = run_scenario(scenario, args.mode, str(args.scenario), args.set, progress=progress, record_dir=record_dir, record_rate_hz=args.record_rate)
+    except (KeyboardInterrupt, SystemExit) as exc:
+        kept = f"; {out_dir / 'recording.interrupted.rrd'} is closed and complete up to the interruption" if record_dir else ""
+        print(f"\nharness: interrupted; no summary written{kept}", file=sys.stderr)
+        return exc.code if isinstance(exc, SystemExit) and isinstance(exc.code, int) else 130
     if progress is not None:
         progress(1.0)
-    out_dir = Path(args.out) / scenario.name
     write_json_atomic(out_dir / "summary.json", summary)
     print(render(summary))
-    print(f"\nwrote {out_dir / 'summary.json'}  ({time.monotonic() - started:.1f} s wall)")
+    wrote = "summary.json" + (" and recording.rrd" if record_dir else "")
+    print(f"\nwrote {out_dir}/{wrote}  ({time.monotonic() - started:.1f} s wall)")
     return EXIT_OK if summary["expect"]["passed"] else EXIT_EXPECT_FAILED
+
+
+def _recording_of(run_dir: str) -> Path:
+    path = Path(run_dir)
+    path = path / "recording.rrd" if path.is_dir() else path
+    if not path.is_file():
+        raise ConfigError(run_dir, [Problem("", ABSENT, "no recording.rrd here: run `harness run SCENARIO` first (without --no-record)")])
+    return path
+
+
+def _rerun_binary() -> str:
+    exe = Path(sys.executable).with_name("rerun")
+    return str(exe) if exe.exists() else "rerun"
+
+
+def cmd_view(args) -> int:
+    recording = _recording_of(args.run)
+    return subprocess.call([_rerun_binary(), str(recording)], env=dict(os.environ, RERUN_ANALYTICS="0"))
+
+
+def cmd_snapshot(args) -> int:
+    """A PNG of the recording at its end (or at --time) through the headless viewer."""
+    from harness.recording import snapshot_blueprint, static_scene
+
+    recording = _recording_of(args.run)
+    out = Path(args.output) if args.output else recording.with_name("snapshot.png")
+    with tempfile.TemporaryDirectory() as tmp:
+        source = Path(tmp) / "scene.rrd"
+        look_at, extent = static_scene(recording, source, args.time)
+        blueprint = Path(tmp) / "snapshot.rbl"
+        snapshot_blueprint(blueprint, look_at, extent)
+        shot = subprocess.run(
+            [_rerun_binary(), "--headless", "--renderer", "vulkan", "--screenshot-to", str(out), "--window-size", args.size, str(source), str(blueprint)],
+            capture_output=True, text=True, env=dict(os.environ, RERUN_ANALYTICS="0"), timeout=300,
+        )
+    if shot.returncode != 0 or not out.exists():
+        print(
+            "harness: the headless viewer could not render (it needs Vulkan: `apt-get install mesa-vulkan-drivers libvulkan1`)\n"
+            + "\n".join(shot.stderr.strip().splitlines()[-3:]),
+            file=sys.stderr,
+        )
+        return EXIT_SKIPPED
+    print(f"wrote {out}")
+    return EXIT_OK
 
 
 def cmd_check(args) -> int:
@@ -68,9 +130,12 @@ def cmd_reference(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from harness.bench import bench_6dof
+    from harness.bench import bench_6dof, bench_record
 
-    bench_6dof(sizes=args.sizes, aircraft=args.aircraft, duration_s=args.duration, repeats=args.repeats)
+    if args.what == "record":
+        bench_record(aircraft=args.aircraft, duration_s=args.duration or 300.0, repeats=args.repeats)
+    else:
+        bench_6dof(sizes=args.sizes, aircraft=args.aircraft, duration_s=args.duration or 30.0, repeats=args.repeats)
     return EXIT_OK
 
 
@@ -92,17 +157,34 @@ def make_parser() -> argparse.ArgumentParser:
     scenario_args(run)
     run.add_argument("--mode", choices=MODES, default="unicycle", help="unicycle (the paper's model), 6dof (JSBSim aircraft) or twin (both, compared); default unicycle")
     run.add_argument("--out", default="runs", help="output directory (default: runs)")
+    run.add_argument("--no-record", action="store_true", help="do not write OUT/<name>/recording.rrd")
+    run.add_argument(
+        "--record-rate", type=int, metavar="HZ", help="recorded samples per second (default: the law rate, 20 Hz; the tick rate, 120 Hz, is full rate)"
+    )
     run.set_defaults(func=cmd_run)
+
+    view = sub.add_parser("view", help="open a run's recording in the Rerun viewer")
+    view.add_argument("run", help="run directory (runs/<name>) or .rrd file")
+    view.set_defaults(func=cmd_view)
+
+    snap = sub.add_parser("snapshot", help="write a PNG of a run's recording through the headless viewer")
+    snap.add_argument("run", help="run directory (runs/<name>) or .rrd file")
+    snap.add_argument("--time", type=float, metavar="T", help="show the recording up to T seconds of sim_time (default: its end)")
+    snap.add_argument("--output", "-o", metavar="PNG", help="default: RUN/snapshot.png")
+    snap.add_argument("--size", default="1600x900", help="window size (default 1600x900)")
+    snap.set_defaults(func=cmd_snapshot)
 
     check = sub.add_parser("check", help="validate a scenario file without running it")
     scenario_args(check)
     check.set_defaults(func=cmd_check)
 
     bench = sub.add_parser("bench", help="performance benchmarks (wall time)")
-    bench.add_argument("what", choices=("6dof",), help="6dof: bare JSBSim stepping against the full harness")
+    bench.add_argument(
+        "what", choices=("6dof", "record"), help="6dof: bare JSBSim stepping against the full harness; record: the cost of recording"
+    )
     bench.add_argument("--sizes", type=int, nargs="+", default=[1, 10, 50], metavar="N", help="fleet sizes (default 1 10 50)")
-    bench.add_argument("--aircraft", default="c172p", help="aircraft profile (default c172p)")
-    bench.add_argument("--duration", type=float, default=30.0, metavar="S", help="simulated seconds per run (default 30)")
+    bench.add_argument("--aircraft", default="aerosonde", help="aircraft profile (default aerosonde)")
+    bench.add_argument("--duration", type=float, metavar="S", help="simulated seconds per run (default 30; record: 300)")
     bench.add_argument("--repeats", type=int, default=3, help="best of this many runs (default 3)")
     bench.set_defaults(func=cmd_bench)
 

@@ -35,7 +35,8 @@ class SeparationMonitor:
         self._episode_min_m = np.full(n_pairs, np.inf)
         self._approach_tick = np.full(n_pairs, -1)  # since when the pair is within approach_m
         self._diagnosis: dict[int, dict] = {}
-        self.intrusions: list[dict] = []  # closed episodes, in the order they ended
+        self.intrusions: list[dict] = []
+        self.events: list[tuple] = []  # (tick, "start" | "end", (id_a, id_b), distance_m), drained by a recorder  # closed episodes, in the order they ended
         self._last_tick = 0
 
     def observe(self, tick: int, ticks_since: int, i, j, q_prev, q, q3_prev=None, q3=None):
@@ -66,10 +67,11 @@ class SeparationMonitor:
         started = np.flatnonzero(now & ~self._intruding)
         self._start_tick[started] = tick
         self._episode_min_m[started] = np.inf
-        if self.diagnose is not None:
-            for p in started:
-                a, b = _pair_of(p, self.n)
+        for p in started:
+            a, b = _pair_of(p, self.n)
+            if self.diagnose is not None:
                 self._diagnosis[p] = self.diagnose(a, b, int(self._approach_tick[p]))
+            self.events.append((tick, "start", (self.ids[a], self.ids[b]), float(distance_m[np.flatnonzero(k == p)[0]])))
         ki = k[inside]
         self._episode_min_m[ki] = np.minimum(self._episode_min_m[ki], distance_m[inside])
         for p in np.flatnonzero(self._intruding & ~now):
@@ -79,6 +81,8 @@ class SeparationMonitor:
 
     def _close(self, p: int, end_tick: int, open_at_end: bool):
         i, j = _pair_of(p, self.n)
+        if not open_at_end:
+            self.events.append((end_tick, "end", (self.ids[i], self.ids[j]), float(self._episode_min_m[p])))
         self.intrusions.append(
             {
                 "pair": [self.ids[i], self.ids[j]],

@@ -8,9 +8,11 @@ limit, and reports how far they diverge.
 
 import numpy as np
 
+from harness.profiles import load_profile
+from harness.recording import Recording, WorldRecorder
 from harness.scaling import physical_scenario, scaling_report
-from harness.scenario import Scenario
-from harness.schema import ConfigError
+from harness.scenario import Scenario, fleet_of
+from harness.schema import ABSENT, ConfigError, Problem
 from harness.simulation import MODES, simulate
 from harness.summary import build_summary, headline
 
@@ -23,22 +25,69 @@ def _physical(scenario: Scenario, source: str) -> Scenario:
     return physical
 
 
-def run_scenario(scenario: Scenario, mode: str = "unicycle", source: str = "", overrides=(), progress=None) -> dict:
-    """Fly ``scenario`` and return its summary document."""
+def record_every_ticks(scenario: Scenario, rate_hz: int | None) -> int:
+    """Ticks between recorded samples; default the law rate (a sixth of the 120 Hz FDM rate)."""
+    tick_hz, law_hz = scenario.simulation.tick_rate_hz, scenario.sensing.rate_hz
+    rate = rate_hz or law_hz
+    fits = tick_hz % rate == 0 and (rate % law_hz == 0 or law_hz % rate == 0)
+    if not fits:
+        raise ConfigError(
+            "--record-rate", [Problem("", ABSENT, f"{rate} Hz: expected a divisor of the tick rate ({tick_hz} Hz) that divides or is a multiple of the law rate ({law_hz} Hz)")]
+        )
+    return tick_hz // rate
+
+
+def run_scenario(scenario: Scenario, mode: str = "unicycle", source: str = "", overrides=(), progress=None, record_dir=None, record_rate_hz=None) -> dict:
+    """Fly ``scenario`` and return its summary document.
+
+    With ``record_dir`` the run is also recorded to ``record_dir/recording.rrd``
+    (see :mod:`harness.recording`); the recording is closed, complete, however
+    the run ends (failure, exception, interrupt).
+    """
     if mode not in MODES:
         raise ValueError(f"mode {mode!r}: expected one of {', '.join(MODES)}")
     overrides = list(overrides)
+    flown = scenario if mode == "unicycle" else _physical(scenario, source)
+    every = record_every_ticks(flown, record_rate_hz) if record_dir is not None else 0
+    recording = None if record_dir is None else Recording(record_dir, flown, mode, every)
+    try:
+        summary = _run(scenario, flown, mode, source, overrides, progress, recording, every)
+    except BaseException as exc:
+        if recording is not None:
+            for world in recording.worlds:
+                world.flush()  # what was flown so far
+            recording.close(ended_by="interrupted" if isinstance(exc, (KeyboardInterrupt, SystemExit)) else "error")
+        raise
+    if recording is not None:
+        recording.properties(summary)
+        recording.close()
+    return summary
+
+
+def _world_recorder(recording, scenario, ghost=False):
+    if recording is None:
+        return None
+    altitude = 0.0
+    if scenario.agents and (scenario is not None):
+        altitude = 0.0 if recording.mode == "unicycle" else (scenario.sixdof.altitude_m or max(load_profile(a.aircraft).defaults.altitude_m for a in scenario.agents))
+    return WorldRecorder(recording, scenario, fleet_of(scenario), ghost=ghost, altitude_m=altitude)
+
+
+def _run(scenario, flown, mode, source, overrides, progress, recording, every):
     if mode == "unicycle":
-        return build_summary(scenario, source, mode, overrides, simulate(scenario, "unicycle", progress=progress))
-    physical = _physical(scenario, source)
+        result = simulate(flown, "unicycle", progress=progress, recorder=_world_recorder(recording, flown), record_every=every)
+        return build_summary(flown, source, mode, overrides, result)
     staged = None if progress is None else (lambda f: progress(f / 2))
-    sixdof = simulate(physical, "6dof", progress=staged if mode == "twin" else progress, trace=mode == "twin")
-    summary = build_summary(physical, source, mode, overrides, sixdof, original=scenario)
+    sixdof = simulate(
+        flown, "6dof", progress=staged if mode == "twin" else progress, trace=mode == "twin",
+        recorder=_world_recorder(recording, flown), record_every=every,
+    )
+    summary = build_summary(flown, source, mode, overrides, sixdof, original=scenario)
     summary["scaling"] = scaling_report(scenario)
     if mode == "twin":
         staged = None if progress is None else (lambda f: progress(0.5 + f / 2))
-        uni = simulate(physical, "unicycle", progress=staged, trace=True)
-        uni_summary = build_summary(physical, source, "unicycle", overrides, uni, original=scenario)
+        uni = simulate(flown, "unicycle", progress=staged, trace=True, recorder=_world_recorder(recording, flown, ghost=True), record_every=every)
+        uni_summary = build_summary(flown, source, "unicycle", overrides, uni, original=scenario)
         summary["twin"] = {
             "unicycle": headline(uni_summary) | {"pairs": uni_summary["pairs"], "agents": uni_summary["agents"]},
             "divergence": divergence(sixdof, uni, summary, uni_summary),

@@ -88,11 +88,13 @@ def _make_world(scenario: Scenario, fleet: Fleet, mode: str):
     return SixDofWorld(scenario, fleet, seeds)
 
 
-def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: bool = False) -> SimulationResult:
+def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: bool = False, recorder=None, record_every: int = 0) -> SimulationResult:
     """Fly the scenario in one world; return the monitors (and, on request, the law-step trace).
 
     ``scenario`` is flown as given: for the 6-DOF world pass it through
-    :func:`harness.scaling.physical_scenario` first.
+    :func:`harness.scaling.physical_scenario` first. A ``recorder``
+    (:class:`harness.recording.WorldRecorder`) gets a sample every
+    ``record_every`` ticks (default: every law step) and the run's events.
     """
     if mode not in WORLD_MODES:
         raise ValueError(f"mode {mode!r}: expected one of {', '.join(WORLD_MODES)}")
@@ -109,8 +111,11 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
         world = _make_world(scenario, fleet, mode)
     except SetupError as exc:
         failure = RunFailure(exc.agent, 0.0, exc.cause)
+        if recorder is not None:
+            recorder.failed(0, failure)
         return SimulationResult(separation, agents, fleet, failure, history, None)
     every = scenario.law_every_ticks  # samples at the law rate; worlds step finer in between
+    record_every = record_every or every
     inner = InnerLoopMonitor(n) if mode == "6dof" else None
 
     finder = NeighbourFinder(n)
@@ -123,6 +128,7 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
     active = np.ones(n, dtype=bool)
     u_cmd = np.zeros(n)
     v_cmd = fleet.v_max_mps.copy()
+    w_max = np.zeros(n)
     failure = None
     previous = None
     report_every = max(every, (scenario.n_ticks // 100) // every * every)
@@ -133,6 +139,8 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
         diverged = world.failure(obs)
         if diverged is not None:
             failure = RunFailure(fleet.ids[diverged[0]], tick * dt, diverged[1])
+            if recorder is not None:
+                recorder.failed(tick, failure)
             break
         q, theta = obs.position_m, obs.theta_rad
         if previous is None:
@@ -149,6 +157,8 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
         separation.observe(tick, tick - previous.tick, i, j, previous.position_m, q, previous.position_3d_m, obs.position_3d_m)
         previous = obs
         if tick == scenario.n_ticks:
+            if recorder is not None and tick % record_every == 0:
+                recorder.sample(tick, obs, active, u_cmd, v_cmd, w_max)
             break
         if tick % scenario.law_every_ticks == 0:
             new_leg = advance_waypoints(
@@ -160,6 +170,8 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
             newly = active & (leg >= fleet.n_waypoints)
             if newly.any():
                 agents.arrived(tick, newly)
+                if recorder is not None:
+                    recorder.arrived(tick, newly)
                 active &= ~newly
                 i, j, dist = finder.pairs(q, active, pair_range_m)
             near = dist <= sense_range_m  # cheap prefilter: only these can be sensed
@@ -175,10 +187,21 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
                     turn_rate_cmd_rad_s=u_cmd, w_max=w_max, active=active,
                 )
             world.command(u_cmd, v_cmd)
-        world.advance(every)
+        if recorder is not None:
+            recorder.events(separation, world.limited_ticks > 0)
+            if tick % record_every == 0:
+                recorder.sample(tick, obs, active, u_cmd, v_cmd, w_max)
+        if recorder is not None and record_every < every:
+            held = (active.copy(), u_cmd, v_cmd, w_max)
+            world.advance(every, on_sample=lambda o: recorder.sample(o.tick, o, *held), sample_every=record_every)
+        else:
+            world.advance(every)
         if progress is not None and tick % report_every == 0:
             progress(tick / scenario.n_ticks)
     loop_wall_s = time.perf_counter() - started
     separation.finish()
     agents.finish()
+    if recorder is not None:
+        recorder.events(separation, np.zeros(n, dtype=bool))
+        recorder.finish()
     return SimulationResult(separation, agents, fleet, failure, history, inner, loop_wall_s)

@@ -30,6 +30,8 @@ class Observation:
     position_3d_m: np.ndarray | None = None
     bank_rad: np.ndarray | None = None
     load_factor: np.ndarray | None = None
+    yaw_rad: np.ndarray | None = None  # attitude, for drawing
+    pitch_rad: np.ndarray | None = None
 
 
 class UnicycleWorld:
@@ -47,11 +49,14 @@ class UnicycleWorld:
     def command(self, u_rad_s, v_mps):
         self.u_cmd, self.v_cmd = u_rad_s, v_mps
 
-    def advance(self, n_ticks: int):
+    def advance(self, n_ticks: int, on_sample=None, sample_every: int = 0):
+        """Step ``n_ticks``; ``on_sample(observation)`` every ``sample_every`` ticks in between."""
         count = np.zeros_like(self.limited_ticks)
-        for _ in range(n_ticks):
+        for step in range(1, n_ticks + 1):
             _, _, limited = self.plant.step(self.u_cmd, self.v_cmd)
             count += limited
+            if on_sample is not None and step < n_ticks and self.plant.state.tick % sample_every == 0:
+                on_sample(self.observe())
         self.limited_ticks = count
 
     def failure(self, obs: Observation):
@@ -102,7 +107,8 @@ class SixDofWorld:
     def observe(self) -> Observation:
         s = self.state
         return Observation(
-            self.tick, s.position_enu_m[:, :2], s.theta_rad, s.airspeed_mps, s.turn_rate_rad_s, s.altitude_m, s.position_enu_m, s.bank_rad, s.load_factor
+            self.tick, s.position_enu_m[:, :2], s.theta_rad, s.airspeed_mps, s.turn_rate_rad_s, s.altitude_m,
+            s.position_enu_m, s.bank_rad, s.load_factor, s.yaw_rad, s.pitch_rad,
         )
 
     def command(self, u_rad_s, v_mps):
@@ -115,18 +121,32 @@ class SixDofWorld:
         """What the bank limit allows at the current airspeed: g tan(phi_max) / V."""
         return G_MPS2 * np.tan(self.gains.bank_max_rad) / np.maximum(obs.speed_mps, 1.0)
 
-    def advance(self, n_ticks: int):
-        """Autopilot steps on fresh inner-loop measurements, FDMs at every tick between."""
+    def advance(self, n_ticks: int, on_sample=None, sample_every: int = 0):
+        """Autopilot steps on fresh inner-loop measurements, FDMs at every tick between;
+        ``on_sample(observation)`` every ``sample_every`` ticks strictly inside."""
         count = np.zeros_like(self.limited_ticks)
         meas = self.state
+        end = self.tick + n_ticks
         for _ in range(n_ticks // self.ap_every):
             self.ap_state, surfaces = autopilot_step(
                 self.ap_state, self.gains, self.fleet.trim, self.u_cmd, self.v_cmd, self.altitude_ref_m, meas, self.dt_ap
             )
             count += surfaces.bank_limited | self._clipped
-            meas = self.fleet.fly(surfaces.aileron, surfaces.elevator, surfaces.rudder, surfaces.throttle, self.ap_every)
+            if on_sample is None:
+                meas = self.fleet.fly(surfaces.aileron, surfaces.elevator, surfaces.rudder, surfaces.throttle, self.ap_every)
+                self.tick += self.ap_every
+                continue
+            self.fleet.write(surfaces.aileron, surfaces.elevator, surfaces.rudder, surfaces.throttle)
+            stop = self.tick + self.ap_every
+            while self.tick < stop:
+                k = min(sample_every - self.tick % sample_every, stop - self.tick)
+                self.fleet.step(k)
+                self.tick += k
+                if self.tick % sample_every == 0 and self.tick < end:
+                    self.state = self.fleet.read()
+                    on_sample(self.observe())
+            meas = self.fleet.read_inner()
         self.limited_ticks = count * self.ap_every
-        self.tick += n_ticks
         self.state = self.fleet.read()
 
     def failure(self, obs: Observation):

@@ -84,13 +84,14 @@ def test_there_are_at_least_fifteen_malformed_cases():
 )
 def test_bad_overrides_exit_2_and_leave_earlier_results_intact(tmp_path, override, message):
     assert harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, *FAST).returncode == 0
-    summary = tmp_path / "paper_head_on" / "summary.json"
-    before = summary.read_bytes()
+    run_dir = tmp_path / "paper_head_on"
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
+    assert sorted(before) == ["recording.rrd", "summary.json"]
     r = harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, "--set", override)
     assert r.returncode == 2
     assert message in r.stderr and "Traceback" not in r.stderr
-    assert summary.read_bytes() == before
-    assert [p.name for p in summary.parent.iterdir()] == ["summary.json"]  # no temporary left behind
+    # bad input is caught before anything is opened: both files intact, no temporary left
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir()} == before
 
 
 def test_missing_file_and_bad_arguments_exit_2():

@@ -1,0 +1,203 @@
+"""Recordings read back: entities, row counts, values against the summary, and robustness."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+from harness.run import run_scenario
+from harness.scenario import load_scenario
+
+from conftest import ROOT, SCENARIOS
+from test_cli import harness
+
+REGRESSION = ROOT / "tests" / "regressions" / "turn_limited_15dps_seed6.toml"
+
+
+def _column(path, entity, component):
+    """(sim_time in s, values) of one component of one entity, in time order."""
+    times, values = [], []
+    for chunk in RrdReader(str(path)).stream().filter(content=entity).to_chunks():
+        if chunk.entity_path != entity or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        if component not in batch.schema.names:
+            continue
+        times += [t / 1e9 for t in batch.column("sim_time").cast("int64").to_pylist()]
+        values += batch.column(component).to_pylist()
+    order = np.argsort(times, kind="stable")
+    return np.array(times)[order], [values[k] for k in order]
+
+
+def _entities(path):
+    return {line.split(" ")[0] for line in str(RrdReader(str(path)).store().summary()).splitlines()}
+
+
+RERUN = str(Path(sys.executable).with_name("rerun"))  # `python -m rerun_cli` drops the exit status
+
+
+def _verify(path):
+    return subprocess.run([RERUN, "rrd", "verify", str(path)], capture_output=True, text=True).returncode
+
+
+@pytest.fixture(scope="module")
+def tail_chase(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rec")
+    summary = run_scenario(load_scenario(SCENARIOS / "paper_tail_chase.toml"), record_dir=out)
+    return out / "recording.rrd", summary
+
+
+def test_expected_entities_exist(tail_chase):
+    path, _ = tail_chase
+    entities = _entities(path)
+    for agent in ("rear", "front"):
+        for prefix in ("/world/aircraft/", "/world/zones/", "/world/sensors/", "/world/trails/", "/world/routes/", "/world/paths/"):
+            assert prefix + agent in entities
+        for plot in ("speed", "turn_rate", "avoidance_weight"):
+            assert f"/plots/{plot}/{agent}" in entities and f"/plots/{plot}/{agent}/cmd" in entities or plot == "avoidance_weight"
+    assert {"/plots/separation/rear-front", "/plots/separation/required", "/events", "/pairs/rear-front", "/world"} <= entities
+    assert {"/__properties/scenario", "/__properties/law", "/__properties/headline"} <= entities
+
+
+def test_rows_follow_the_recording_rate_and_duration(tail_chase):
+    path, summary = tail_chase
+    # front flies the whole 300 s: one pose per law step (20 Hz) plus the final sample
+    t, _ = _column(path, "/world/aircraft/front", "Transform3D:translation")
+    assert len(t) == 300 * 20 + 1
+    np.testing.assert_allclose(np.diff(t), 0.05, atol=1e-9)  # sim_time from integer ticks: no drift
+    # rear stops being recorded when it arrives (and leaves the airspace)
+    t_rear, _ = _column(path, "/world/aircraft/rear", "Transform3D:translation")
+    arrival = next(a["arrival_time_s"] for a in summary["agents"] if a["id"] == "rear")
+    assert t_rear[-1] < arrival + 1e-9 and t_rear[-1] > arrival - 0.05 - 1e-9
+
+
+def test_logged_separation_matches_the_summary(tail_chase):
+    path, summary = tail_chase
+    _, d = _column(path, "/plots/separation/rear-front", "Scalars:scalars")
+    logged = min(v[0] for v in d)
+    (pair,) = summary["pairs"]
+    # the summary takes the closest approach between samples, the plot the samples:
+    # never below it, and above by at most (v_rel dt)^2 / (8 d) ~ 1e-5 m here
+    assert logged >= pair["min_distance_m"] - 1e-9
+    assert logged - pair["min_distance_m"] < 1e-3
+
+
+def test_no_wall_clock_timeline(tail_chase):
+    path, _ = tail_chase
+    summary = str(RrdReader(str(path)).store().summary())
+    assert "log_time" not in summary
+    assert "sim_time" in summary and "tick" in summary
+
+
+def test_properties_carry_the_headline(tail_chase):
+    path, summary = tail_chase
+    chunks = RrdReader(str(path)).stream().filter(content="/__properties/headline").to_chunks()
+    batch = next(c for c in chunks if c.entity_path == "/__properties/headline").to_record_batch()
+    assert batch.column("intrusions").to_pylist()[0][0] == summary["intrusions"]
+    assert batch.column("min_margin_m").to_pylist()[0][0] == pytest.approx(summary["min_margin_m"])
+
+
+def test_recording_and_summary_agree_on_intrusions(tmp_path):
+    summary = run_scenario(load_scenario(REGRESSION), record_dir=tmp_path)
+    path = tmp_path / "recording.rrd"
+    _, texts = _column(path, "/events", "TextLog:text")
+    texts = [t[0] for t in texts]
+    starts = [t for t in texts if t.startswith("intrusion start")]
+    ends = [t for t in texts if t.startswith("intrusion end")]
+    assert len(starts) == len(ends) == summary["intrusions"] == 1
+    assert "a0-a1" in starts[0]
+    t_state, states = _column(path, "/pairs/a0-a1", "StateChange:state")
+    episode = summary["pairs"][0]["intrusions"][0]
+    inside = [t for t, s in zip(t_state, states) if s[0] == "intrusion"]
+    assert inside and inside[0] == pytest.approx(episode["start_s"], abs=1e-9)
+    assert any(t.endswith("arrived") for t in texts)
+
+
+def test_record_rate_decimates_and_full_rate_fills_in(tmp_path):
+    for rate, expected in ((10, 300 * 10 + 1), (120, 300 * 120 + 1)):
+        out = tmp_path / str(rate)
+        r = harness("run", SCENARIOS / "paper_tail_chase_constant_speed.toml", "--out", out, "--record-rate", str(rate))
+        assert r.returncode == 0, r.stderr
+        t, _ = _column(out / "paper_tail_chase_constant_speed" / "recording.rrd", "/world/aircraft/front", "Transform3D:translation")
+        assert len(t) == expected
+    r = harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, "--record-rate", "7")
+    assert r.returncode == 2 and "--record-rate" in r.stderr
+
+
+def test_no_record_writes_no_recording(tmp_path):
+    assert harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, "--no-record").returncode == 0
+    assert sorted(p.name for p in (tmp_path / "paper_head_on").iterdir()) == ["summary.json"]
+
+
+def test_verify_rejects_a_truncated_recording(tail_chase, tmp_path):
+    path, _ = tail_chase
+    cut = tmp_path / "cut.rrd"
+    cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    assert _verify(path) == 0
+    assert _verify(cut) != 0  # so the checks below can fail
+
+
+def test_normal_and_failed_runs_verify(tmp_path):
+    assert harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path / "ok").returncode == 0
+    assert _verify(tmp_path / "ok" / "paper_head_on" / "recording.rrd") == 0
+    r = harness("run", SCENARIOS / "paper_head_on.toml", "--mode", "6dof", "--out", tmp_path / "bad", "--set", "sixdof.altitude_m=20")
+    assert r.returncode == 1
+    recording = tmp_path / "bad" / "paper_head_on" / "recording.rrd"
+    assert _verify(recording) == 0
+    _, texts = _column(recording, "/events", "TextLog:text")
+    assert any(t[0].startswith("RUN FAILED") and "ground impact" in t[0] for t in texts)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_run_leaves_a_complete_recording(tmp_path, sig):
+    # a finished run first: its summary and recording must survive the interrupted one
+    assert harness("run", SCENARIOS / "circle_swap_8.toml", "--out", tmp_path).returncode == 0
+    run_dir = tmp_path / "circle_swap_8"
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
+    cmd = [sys.executable, "-m", "harness", "run", str(SCENARIOS / "circle_swap_8.toml"), "--mode", "6dof", "--out", str(tmp_path)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (run_dir / "recording.rrd.partial").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(2.0)  # well into the run (it takes about 10 s)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "Traceback" not in err
+    assert "interrupted" in err
+    assert not (run_dir / "recording.rrd.partial").exists()
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.name in before} == before  # nothing lost
+    cut = run_dir / "recording.interrupted.rrd"
+    assert _verify(cut) == 0
+    t, _ = _column(cut, "/world/aircraft/a0", "Transform3D:translation")
+    assert 0.0 < t[-1] < 600.0  # it holds the flight up to the interruption, not the whole run
+    _, texts = _column(cut, "/events", "TextLog:text")
+    assert texts[-1][0] == "run interrupted"
+
+
+def test_twin_recording_draws_the_unicycle_world_as_ghosts(tmp_path):
+    run_scenario(load_scenario(SCENARIOS / "paper_head_on.toml"), "twin", record_dir=tmp_path)
+    entities = _entities(tmp_path / "recording.rrd")
+    assert {"/world/ghosts/zones/west", "/world/ghosts/trails/east", "/world/ghosts/paths/west"} <= entities
+    assert {"/plots/bank/west", "/plots/altitude/east"} <= entities
+
+
+def test_snapshot_writes_a_png_or_skips_with_a_clear_message(tmp_path):
+    assert harness("run", SCENARIOS / "paper_five_crossing.toml", "--out", tmp_path).returncode == 0
+    r = harness("snapshot", tmp_path / "paper_five_crossing", "--time", "40", "--size", "640x360")
+    if r.returncode == 3:
+        assert "mesa-vulkan-drivers" in r.stderr and "Traceback" not in r.stderr
+        pytest.skip("no Vulkan renderer here: " + r.stderr.splitlines()[0])
+    assert r.returncode == 0, r.stderr
+    png = tmp_path / "paper_five_crossing" / "snapshot.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_snapshot_of_a_run_without_recording_is_bad_input(tmp_path):
+    r = harness("snapshot", tmp_path)
+    assert r.returncode == 2 and "no recording.rrd" in r.stderr
