@@ -11,7 +11,7 @@ that machine noise hits both alike.
 import time
 
 from harness.encounters import random_airspace
-from harness.scaling import physical_scenario
+from harness.scaling import cruise_altitude_m, physical_scenario
 from harness.scenario import fleet_of, scenario_from_table
 from harness.simulation import simulate
 from harness.worlds import SixDofWorld
@@ -74,7 +74,7 @@ def bench_record(n_aircraft: int = 10, aircraft: str = "aerosonde", duration_s: 
 
     scenario = bench_scenario(n_aircraft, aircraft, duration_s)
     fleet = fleet_of(scenario)
-    altitude = 1000.0
+    altitude = cruise_altitude_m(scenario)
     plain, recorded, size = [], [], 0
     for _ in range(repeats):
         started = time.perf_counter()

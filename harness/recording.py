@@ -87,7 +87,8 @@ class Recording:
         self.mode = mode
         self.record_every = record_every_ticks
         self.dt_s = scenario.dt_s
-        self.stream = rr.RecordingStream(APP_ID, recording_id=f"{scenario.name}-{mode}-seed{scenario.seed}")
+        # send_properties=False: no wall-clock start time in the file (the name is sent below)
+        self.stream = rr.RecordingStream(APP_ID, recording_id=f"{scenario.name}-{mode}-seed{scenario.seed}", send_properties=False)
         self.stream.set_log_time_enabled(False)  # sim_time and tick only: no wall-clock timeline
         self.stream.save(str(self.partial_path), default_blueprint=self._blueprint(scenario, mode))
         self.stream.send_recording_name(f"{scenario.name} ({mode})")

@@ -8,9 +8,8 @@ limit, and reports how far they diverge.
 
 import numpy as np
 
-from harness.profiles import load_profile
 from harness.recording import Recording, WorldRecorder
-from harness.scaling import physical_scenario, scaling_report
+from harness.scaling import cruise_altitude_m, physical_scenario, scaling_report
 from harness.scenario import Scenario, fleet_of
 from harness.schema import ABSENT, ConfigError, Problem
 from harness.simulation import MODES, simulate
@@ -65,11 +64,12 @@ def run_scenario(scenario: Scenario, mode: str = "unicycle", source: str = "", o
 
 
 def _world_recorder(recording, scenario, ghost=False):
+    """A world's recorder; the unicycle world of a twin run is drawn at the aircraft's altitude."""
     if recording is None:
         return None
     altitude = 0.0
-    if scenario.agents and (scenario is not None):
-        altitude = 0.0 if recording.mode == "unicycle" else (scenario.sixdof.altitude_m or max(load_profile(a.aircraft).defaults.altitude_m for a in scenario.agents))
+    if recording.mode != "unicycle":
+        altitude = cruise_altitude_m(scenario)
     return WorldRecorder(recording, scenario, fleet_of(scenario), ghost=ghost, altitude_m=altitude)
 
 

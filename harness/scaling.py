@@ -24,6 +24,11 @@ from harness.scenario import Scenario
 from harness.schema import Problem
 
 
+def cruise_altitude_m(scenario: Scenario) -> float:
+    """The one altitude every aircraft holds (the law is 2-D): the scenario's, or the highest profile default."""
+    return scenario.sixdof.altitude_m or max(load_profile(a.aircraft).defaults.altitude_m for a in scenario.agents)
+
+
 def scale_factors(scenario: Scenario):
     """(L, S_i per agent, S) in m and m/s; identity scaling for physical units."""
     profiles = [load_profile(a.aircraft) for a in scenario.agents]

@@ -16,6 +16,7 @@ from aircraft.jsbsim_fleet import G_MPS2, JSBSimFleet
 from aircraft.unicycle import UnicycleLimits, UnicyclePlant
 from controllers.autopilot import AutopilotGains, AutopilotState, autopilot_step
 from harness.profiles import load_profile
+from harness.scaling import cruise_altitude_m
 from harness.scenario import Fleet, Scenario
 
 
@@ -72,9 +73,8 @@ class SixDofWorld:
         self.ap_every = scenario.simulation.tick_rate_hz // scenario.sixdof.autopilot_rate_hz
         self.dt_ap = self.ap_every * scenario.dt_s
         self.profiles = [load_profile(a.aircraft) for a in scenario.agents]
-        altitude = scenario.sixdof.altitude_m or max(p.defaults.altitude_m for p in self.profiles)
         n = len(fleet.ids)
-        self.altitude_ref_m = np.full(n, altitude)
+        self.altitude_ref_m = np.full(n, cruise_altitude_m(scenario))
         frame = LocalFrame(scenario.sixdof.origin_lat_deg, scenario.sixdof.origin_lon_deg, 0.0)
         self.fleet = JSBSimFleet(
             fleet.ids,

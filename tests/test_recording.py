@@ -201,3 +201,30 @@ def test_snapshot_writes_a_png_or_skips_with_a_clear_message(tmp_path):
 def test_snapshot_of_a_run_without_recording_is_bad_input(tmp_path):
     r = harness("snapshot", tmp_path)
     assert r.returncode == 2 and "no recording.rrd" in r.stderr
+
+
+def _content(path):
+    """Every value of the recording as {(entity, component): sorted (sim_time, tick, value) rows}:
+    the data, independent of how the logging batcher happened to cut it into chunks."""
+    rows = {}
+    for chunk in RrdReader(str(path)).stream().to_chunks():
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        times = batch.column("sim_time").cast("int64").to_pylist() if "sim_time" in names else [None] * batch.num_rows
+        ticks = batch.column("tick").to_pylist() if "tick" in names else [None] * batch.num_rows
+        for name in names:
+            if name in ("rerun.controls.RowId", "sim_time", "tick"):
+                continue
+            values = batch.column(name).to_pylist()
+            rows.setdefault((chunk.entity_path, name), []).extend(zip(times, ticks, map(repr, values)))
+    return {key: sorted(value, key=lambda r: (r[0] or 0, r[1] or 0, r[2])) for key, value in rows.items()}
+
+
+def test_same_scenario_and_seed_record_the_same_data(tmp_path):
+    # no wall clock anywhere in the file: two runs hold the same values at the same times
+    for out in ("a", "b"):
+        assert harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path / out).returncode == 0
+    a, b = (_content(tmp_path / out / "paper_head_on" / "recording.rrd") for out in ("a", "b"))
+    assert a.keys() == b.keys() and len(a) > 50
+    for key in a:
+        assert a[key] == b[key], key
