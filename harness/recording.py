@@ -41,6 +41,11 @@ STATE_COLOURS = np.array([[80, 170, 255, 90], [255, 170, 0, 120], [230, 30, 30, 
 PAIR_STATES = ("clear", "sensed", "avoid only", "intrusion")
 
 
+def sim_time(tick, dt_s: float):
+    """Integer ticks to the nearest nanosecond (1/120 s is not a whole number of them)."""
+    return np.rint(np.asarray(tick, dtype=np.float64) * (dt_s * 1e9)).astype("timedelta64[ns]")
+
+
 def quaternion_xyzw(yaw_rad, pitch_rad, roll_rad):
     """Body (x forward, y left, z up) to ENU: R = Rz(yaw) Ry(-pitch) Rx(roll).
 
@@ -130,7 +135,7 @@ class Recording:
 
     # -- events ------------------------------------------------------------
     def event(self, tick: int, text: str, level=rr.TextLogLevel.INFO):
-        self.stream.set_time("sim_time", duration=tick * self.dt_s)
+        self.stream.set_time("sim_time", duration=sim_time(tick, self.dt_s))
         self.stream.set_time("tick", sequence=tick)
         self.stream.log("events", rr.TextLog(text, level=level))
 
@@ -269,7 +274,7 @@ class WorldRecorder:
             t = tick[rows]
             self.stream.send_columns(
                 f"pairs/{name}",
-                indexes=[rr.TimeColumn("sim_time", duration=t * self.dt_s), rr.TimeColumn("tick", sequence=t)],
+                indexes=[rr.TimeColumn("sim_time", duration=sim_time(t, self.dt_s)), rr.TimeColumn("tick", sequence=t)],
                 columns=rr.StateChange.columns(state=[PAIR_STATES[c] for c in code[rows, p]]),
             )
         if len(code):
@@ -341,7 +346,7 @@ class WorldRecorder:
 
         def times(mask):
             t = tick[mask]
-            return [rr.TimeColumn("sim_time", duration=t * self.dt_s), rr.TimeColumn("tick", sequence=t)]
+            return [rr.TimeColumn("sim_time", duration=sim_time(t, self.dt_s)), rr.TimeColumn("tick", sequence=t)]
 
         for k, agent in enumerate(self.ids):
             m = active[:, k]
@@ -372,7 +377,7 @@ class WorldRecorder:
                 strip_ticks = np.array(strip_ticks)
                 st.send_columns(
                     f"{self.prefix}/trails/{agent}",
-                    indexes=[rr.TimeColumn("sim_time", duration=strip_ticks * self.dt_s), rr.TimeColumn("tick", sequence=strip_ticks)],
+                    indexes=[rr.TimeColumn("sim_time", duration=sim_time(strip_ticks, self.dt_s)), rr.TimeColumn("tick", sequence=strip_ticks)],
                     columns=rr.LineStrips3D.columns(strips=strips).partition([1] * len(strips)),
                 )
         if not self.ghost:

@@ -228,3 +228,15 @@ def test_same_scenario_and_seed_record_the_same_data(tmp_path):
     assert a.keys() == b.keys() and len(a) > 50
     for key in a:
         assert a[key] == b[key], key
+
+
+def test_6dof_recording_at_full_rate_changes_no_result(tmp_path):
+    # sub-law-step samples come from the same FDM steps: the summary is bit for bit the same
+    for name, extra in (("plain", ["--no-record"]), ("full", ["--record-rate", "120"])):
+        assert harness("run", SCENARIOS / "paper_head_on.toml", "--mode", "6dof", "--out", tmp_path / name, *extra).returncode == 0
+    plain, full = (json.loads((tmp_path / n / "paper_head_on" / "summary.json").read_text()) for n in ("plain", "full"))
+    assert plain == full
+    t, _ = _column(tmp_path / "full" / "paper_head_on" / "recording.rrd", "/world/aircraft/west", "Transform3D:translation")
+    arrival = next(a["arrival_time_s"] for a in full["agents"] if a["id"] == "west")
+    assert len(t) == round(arrival * 120)  # every FDM tick until the law step at which it arrived
+    np.testing.assert_allclose(np.diff(t), 1 / 120, atol=1e-9)  # nanosecond-rounded ticks
