@@ -124,10 +124,13 @@ def _new_fdm(model: JSBSimModel, dt_s: float):
     fdm = jsbsim.FGFDMExec(root)
     fdm.set_debug_level(0)
     if model.aircraft_dir is None:
-        fdm.load_model(model.name)
+        loaded = fdm.load_model(model.name)
     else:
         engine = str(model.engine_dir) if model.engine_dir else os.path.join(root, "engine")
-        fdm.load_model_with_paths(model.name, str(model.aircraft_dir), engine, os.path.join(root, "systems"))
+        loaded = fdm.load_model_with_paths(model.name, str(model.aircraft_dir), engine, os.path.join(root, "systems"))
+    if not loaded:  # JSBSim reports a missing or broken model by returning False
+        where = model.aircraft_dir or os.path.join(root, "aircraft")
+        raise ValueError(f"JSBSim could not load model {model.name!r} from {where}")
     for k in range(8):  # bundled models write JSBout*.csv into the working directory
         try:
             fdm.set_output_filename(k, os.devnull)
@@ -151,7 +154,10 @@ class JSBSimFleet:
         self.fdms = []
         trims = []
         for k, agent in enumerate(self.ids):
-            fdm = _new_fdm(models[k], dt_s)
+            try:
+                fdm = _new_fdm(models[k], dt_s)
+            except ValueError as exc:
+                raise SetupError(agent, str(exc)) from None
             pm = fdm.get_property_manager()
             missing = [p for p in READ + WRITE + TRIM if not pm.hasNode(p)]
             if missing:

@@ -120,3 +120,11 @@ def test_speed_step_settles(name):
 # Settling times the loops are designed to (the law's time scale is tens of seconds).
 SETTLE_TURN_S = 10.0
 SETTLE_SPEED_S = 25.0
+
+
+def test_a_missing_model_is_a_setup_error_naming_the_aircraft():
+    from aircraft.jsbsim_fleet import JSBSimModel, SetupError
+
+    with pytest.raises(SetupError) as err:
+        JSBSimFleet(["ghost"], [JSBSimModel("no_such_model")], LocalFrame(46.5, 6.6, 0.0), [[0.0, 0.0]], 1000.0, [0.0], [25.0], 1 / 120, [1])
+    assert err.value.agent == "ghost" and "no_such_model" in err.value.cause
