@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 
 from aircraft.geodesy import FT_M, LocalFrame, geodetic_above, north_convergence_rad
+from controllers.autopilot import heading_rate
 
 os.environ.setdefault("JSBSIM_DEBUG", "0")  # before the first instance: no banner
 import jsbsim  # noqa: E402
 
 KT_MPS = 1852.0 / 3600.0
-G_MPS2 = 9.80665
 
 # Properties read every sample and written every autopilot step. Checked once
 # at start: a typo'd name would otherwise read 0.0 or create a new property.
@@ -186,10 +186,8 @@ class JSBSimFleet:
         managers = [f.get_property_manager() for f in self.fdms]
         # flat lists of bound methods: one comprehension reads the whole fleet
         self._getters = [pm.get_node(p).get_double_value for pm in managers for p in READ]
-        self._inner_getters = [pm.get_node(p).get_double_value for pm in managers for p in INNER]
-        self._setters = [pm.get_node(p).set_double_value for pm in managers for p in WRITE]
-        self._per_aircraft_setters = [tuple(pm.get_node(p).set_double_value for p in WRITE) for pm in managers]
-        self._per_aircraft_inner = [tuple(pm.get_node(p).get_double_value for p in INNER) for pm in managers]
+        self._inner_getters = [tuple(pm.get_node(p).get_double_value for p in INNER) for pm in managers]  # per aircraft
+        self._setters = [tuple(pm.get_node(p).set_double_value for p in WRITE) for pm in managers]  # per aircraft
         self._runs = [f.run for f in self.fdms]
         self.raw = None
         self.read()
@@ -205,7 +203,6 @@ class JSBSimFleet:
         course_frame = raw[:, 7] + convergence
         phi, theta = raw[:, 8], raw[:, 9]
         p, q, r = raw[:, 12], raw[:, 13], raw[:, 14]
-        psi_dot = (q * np.sin(phi) + r * np.cos(phi)) / np.cos(theta)
         return FleetState(
             position_enu_m=enu,
             altitude_m=raw[:, 5] * FT_M,
@@ -218,13 +215,14 @@ class JSBSimFleet:
             p_rad_s=p,
             q_rad_s=q,
             r_rad_s=r,
-            turn_rate_rad_s=-psi_dot,  # paper frame: u = -psi'
+            turn_rate_rad_s=-heading_rate(q, r, phi, theta),  # paper frame: u = -psi'
             load_factor=raw[:, 15],
         )
 
     def read_inner(self):
         """Only what the inner loops need, between law steps."""
-        return self._inner_state(np.array([g() for g in self._inner_getters]).reshape(len(self.fdms), len(INNER)))
+        values = [g() for row in self._inner_getters for g in row]
+        return self._inner_state(np.array(values).reshape(len(self.fdms), len(INNER)))
 
     @staticmethod
     def _inner_state(raw):
@@ -239,9 +237,10 @@ class JSBSimFleet:
         )
 
     def write(self, aileron, elevator, rudder, throttle):
-        values = np.stack((aileron, elevator, rudder, throttle), axis=1).ravel().tolist()
-        for setter, value in zip(self._setters, values):
-            setter(value)
+        values = np.stack((aileron, elevator, rudder, throttle), axis=1).tolist()
+        for setters, row in zip(self._setters, values):
+            for setter, value in zip(setters, row):
+                setter(value)
 
     def step(self, n_ticks: int = 1):
         """Advance every aircraft ``n_ticks`` FDM steps.
@@ -261,7 +260,7 @@ class JSBSimFleet:
         """
         values = np.stack((aileron, elevator, rudder, throttle), axis=1).tolist()
         out = []
-        for setters, run, getters, row in zip(self._per_aircraft_setters, self._runs, self._per_aircraft_inner, values):
+        for setters, run, getters, row in zip(self._setters, self._runs, self._inner_getters, values):
             for setter, value in zip(setters, row):
                 setter(value)
             for _ in range(n_ticks):

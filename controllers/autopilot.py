@@ -79,9 +79,9 @@ class Surfaces:
     bank_limited: np.ndarray  # the bank or bank-rate limit cut the demanded bank
 
 
-def heading_rate(meas):
+def heading_rate(q_rad_s, r_rad_s, bank_rad, pitch_rad):
     """psi' from body rates and attitude (Euler kinematics), rad/s clockwise."""
-    return (meas.q_rad_s * np.sin(meas.bank_rad) + meas.r_rad_s * np.cos(meas.bank_rad)) / np.cos(meas.pitch_rad)
+    return (q_rad_s * np.sin(bank_rad) + r_rad_s * np.cos(bank_rad)) / np.cos(pitch_rad)
 
 
 def bank_from_turn_rate(u_rad_s, meas, V, state, gains: AutopilotGains, dt_s):
@@ -91,7 +91,7 @@ def bank_from_turn_rate(u_rad_s, meas, V, state, gains: AutopilotGains, dt_s):
     where the bank or bank-rate limit cut the demand (the integral then holds).
     """
     psi_rate_cmd = -u_rad_s
-    integral = state.turn_integral + (psi_rate_cmd - heading_rate(meas)) * dt_s
+    integral = state.turn_integral + (psi_rate_cmd - heading_rate(meas.q_rad_s, meas.r_rad_s, meas.bank_rad, meas.pitch_rad)) * dt_s
     demanded = np.arctan(psi_rate_cmd * V / G_MPS2) + gains.turn_ki * integral
     clipped = _clip(demanded, -gains.bank_max_rad, gains.bank_max_rad)
     step = gains.bank_rate_max_rad_s * dt_s

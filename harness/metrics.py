@@ -17,12 +17,12 @@ from harness.neighbours import pair_index
 class SeparationMonitor:
     """Per-pair minimum distance, time of closest approach and intrusion intervals."""
 
-    def __init__(self, ids, radius_m: np.ndarray, dt_s: float, approach_m: float = 0.0, diagnose=None):
+    def __init__(self, ids, radius_m: np.ndarray, dt_s: float, approach_m: float = 0.0, approach_log=None):
         """``approach_m``: the surface distance (Ra) from which an approach is diagnosed;
-        ``diagnose(i, j, since_tick)`` explains an intrusion that starts (see ApproachLog)."""
+        ``approach_log`` (an :class:`ApproachLog`) explains each intrusion that starts."""
         self.ids = tuple(ids)
         self.approach_m = approach_m
-        self.diagnose = diagnose
+        self.approach_log = approach_log
         self.n = len(self.ids)
         self.radius_m = radius_m
         self.dt_s = dt_s
@@ -57,9 +57,14 @@ class SeparationMonitor:
         self.min_tick[k[closer]] = tick - ticks_since + when[closer] * ticks_since
 
         contact_m = self.radius_m[i] + self.radius_m[j]
+        close = distance_m - contact_m <= self.approach_m
+        entering = close & (self._approach_tick[k] < 0)
+        if self.approach_log is not None:
+            for p, a, b in zip(k[entering], i[entering], j[entering]):
+                self.approach_log.begin(int(p), int(a), int(b))
         near = np.zeros_like(self._intruding)
-        near[k[distance_m - contact_m <= self.approach_m]] = True
-        self._approach_tick[near & (self._approach_tick < 0)] = tick - ticks_since
+        near[k[close]] = True
+        self._approach_tick[k[entering]] = tick - ticks_since
         self._approach_tick[~near] = -1
         inside = distance_m < contact_m
         now = np.zeros_like(self._intruding)
@@ -69,8 +74,8 @@ class SeparationMonitor:
         self._episode_min_m[started] = np.inf
         for p in started:
             a, b = _pair_of(p, self.n)
-            if self.diagnose is not None:
-                self._diagnosis[p] = self.diagnose(a, b, int(self._approach_tick[p]))
+            if self.approach_log is not None:
+                self._diagnosis[p] = self.approach_log.diagnose(p, a, b, int(self._approach_tick[p]))
             self.events.append((tick, "start", (self.ids[a], self.ids[b]), float(distance_m[np.flatnonzero(k == p)[0]])))
         ki = k[inside]
         self._episode_min_m[ki] = np.minimum(self._episode_min_m[ki], distance_m[inside])
@@ -208,7 +213,7 @@ class InnerLoopMonitor:
 
     def observe(self, active, u_cmd, v_cmd, obs, world):
         """At a law step: the achieved state against the command held since the last one."""
-        limit = world.turn_rate_limit(obs)
+        limit = world.turn_rate_limit(obs)  # the bank limit alone, at the current speed
         errors = {
             "turn": obs.turn_rate_rad_s - u_cmd,
             "realisable_turn": obs.turn_rate_rad_s - np.minimum(np.maximum(u_cmd, -limit), limit),
@@ -268,21 +273,26 @@ class ApproachLog:
     def __init__(self, n: int, limit_name: str, dt_s: float):
         self.limit_name = limit_name
         self.dt_s = dt_s
-        self.tick = [0]
-        self.sums = [np.zeros((n, 5))]  # ticks, limited ticks, |lag|, |realisable cmd|, at-Vmin ticks
+        # running sums per agent: ticks, limited ticks, |lag| x ticks, |realisable cmd| x ticks, at-Vmin ticks
+        self.total = np.zeros((n, 5))
+        self.before = self.total.copy()  # the sums as of the previous sample
+        self._start: dict[int, np.ndarray] = {}  # pair index -> both agents' sums when its approach began
 
-    def add(self, tick, ticks, limited_ticks, lag_abs, cmd_abs, at_vmin):
-        row = np.stack((np.full(len(limited_ticks), ticks), limited_ticks, lag_abs * ticks, cmd_abs * ticks, at_vmin * ticks), axis=1)
-        self.tick.append(tick)
-        self.sums.append(self.sums[-1] + row)
+    def add(self, ticks, limited_ticks, lag_abs, cmd_abs, at_vmin):
+        """The interval since the last sample, ``ticks`` long."""
+        self.before = self.total
+        self.total = self.total + np.stack((np.full(len(limited_ticks), ticks), limited_ticks, lag_abs * ticks, cmd_abs * ticks, at_vmin * ticks), axis=1)
 
-    def diagnose(self, i: int, j: int, since_tick: int) -> dict:
-        start = int(np.searchsorted(self.tick, max(since_tick, 0)))
-        window = self.sums[-1] - self.sums[min(start, len(self.sums) - 1)]
+    def begin(self, p: int, i: int, j: int):
+        """Pair ``p`` came within Ra during the last interval: its approach starts at the previous sample."""
+        self._start[p] = self.before[[i, j]].copy()
+
+    def diagnose(self, p: int, i: int, j: int, since_tick: int) -> dict:
+        window = self.total[[i, j]] - self._start.get(p, self.before[[i, j]])
         out = {"approach_start_s": None if since_tick < 0 else since_tick * self.dt_s, "agents": []}
         cause = "law"
-        for a in (i, j):
-            ticks, limited, lag, cmd, vmin = window[a]
+        for row in window:
+            ticks, limited, lag, cmd, vmin = row
             ticks = max(ticks, 1.0)
             rec = {"limited_fraction": limited / ticks, "lag_ratio": lag / cmd if cmd > 0 else 0.0, "at_vmin_fraction": vmin / ticks}
             out["agents"].append(rec)

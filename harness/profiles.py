@@ -12,7 +12,8 @@ from dataclasses import dataclass, fields
 from functools import cache
 from pathlib import Path
 
-from aircraft.jsbsim_fleet import G_MPS2, JSBSimModel
+from aircraft.jsbsim_fleet import JSBSimModel
+from controllers.autopilot import G_MPS2
 from controllers.autopilot import AutopilotGains
 from harness.schema import ABSENT, ConfigError, Problem, build, setting
 

@@ -1,14 +1,13 @@
 """The lockstep world: one explicit order of operations per tick.
 
-Per sample (integer ``tick``, time ``tick * dt``, never accumulated; the
-unicycle world samples every tick, the 6-DOF world at the autopilot rate):
+Per sample, one per law step (every ``tick_rate / sensing.rate`` ticks;
+integer ``tick``, time ``tick * dt``, never accumulated):
   1. the world reports the state of all agents, and is checked for divergence;
   2. metrics observe the motion since the last sample and every candidate pair;
-  3. at law steps (every ``tick_rate / sensing.rate`` ticks): waypoint
-     acceptance, sensing, the law's (u, v) command, which is then held;
+  3. waypoint acceptance, sensing, the law's (u, v) command, which is then held;
   4. the world advances to the next sample: the unicycle applies its envelope
      (speed band, turn-rate limit) each tick; the 6-DOF world runs its
-     autopilot once, then every FDM for each tick.
+     autopilot at its own rate and every FDM each tick.
 The state after the last tick is observed too, so samples cover [0, duration].
 """
 
@@ -105,7 +104,7 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
     law = LAWS[scenario.law.kind]
     history = Trace() if trace else None
     approach = ApproachLog(n, "turn-rate or bank limit" if mode == "6dof" else "turn-rate limit", dt)
-    separation = SeparationMonitor(fleet.ids, fleet.radius_m, dt, approach_m=scenario.law.Ra_m, diagnose=approach.diagnose)
+    separation = SeparationMonitor(fleet.ids, fleet.radius_m, dt, approach_m=scenario.law.Ra_m, approach_log=approach)
     agents = AgentMonitor(n, dt, scenario.law_every_ticks * dt, scenario.blocked)
     try:
         world = _make_world(scenario, fleet, mode)
@@ -150,7 +149,7 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
             limit = fleet.turn_rate_max_rad_s if inner is None else np.minimum(fleet.turn_rate_max_rad_s, world.turn_rate_limit(obs))
             realisable = np.minimum(np.maximum(u_cmd, -limit), limit)
             lag = np.zeros(n) if inner is None else np.abs(obs.turn_rate_rad_s - realisable)
-            approach.add(tick, every, world.limited_ticks, lag, np.abs(realisable), v_cmd <= fleet.v_min_mps + 1e-9)
+            approach.add(every, world.limited_ticks, lag, np.abs(realisable), v_cmd <= fleet.v_min_mps + 1e-9)
             if inner is not None:
                 inner.observe(active, u_cmd, v_cmd, obs, world)
         i, j, dist = finder.pairs(q, active, pair_range_m)
@@ -160,33 +159,32 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
             if recorder is not None and tick % record_every == 0:
                 recorder.sample(tick, obs, active, u_cmd, v_cmd, w_max)
             break
-        if tick % scenario.law_every_ticks == 0:
-            new_leg = advance_waypoints(
-                q, leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m, fleet.accept_radius_m, leg_ends
+        new_leg = advance_waypoints(
+            q, leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m, fleet.accept_radius_m, leg_ends
+        )
+        if not np.array_equal(new_leg, leg):
+            leg = new_leg
+            leg_ends = current_leg(leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m)
+        newly = active & (leg >= fleet.n_waypoints)
+        if newly.any():
+            agents.arrived(tick, newly)
+            if recorder is not None:
+                recorder.arrived(tick, newly)
+            active &= ~newly
+            i, j, dist = finder.pairs(q, active, pair_range_m)
+        near = dist <= sense_range_m  # cheap prefilter: only these can be sensed
+        si, sj = i[near], j[near]
+        perception = sense(q, theta, fleet.radius_m, np.concatenate((si, sj)), np.concatenate((sj, si)), params.sensor)
+        q_o, q_d = leg_ends
+        theta_t = target_heading(q, q_o, q_d, params.navigation.Kp, params.navigation.Rp_m)
+        u_cmd, v_cmd, w_max = law(theta, theta_t, perception, params)
+        agents.observe_law(active, wrap_angle(theta_t - theta), u_cmd, w_max)
+        if history is not None:
+            history.add(
+                tick, position_m=q, theta_rad=theta, theta_t_rad=theta_t, speed_cmd_mps=v_cmd,
+                turn_rate_cmd_rad_s=u_cmd, w_max=w_max, active=active,
             )
-            if not np.array_equal(new_leg, leg):
-                leg = new_leg
-                leg_ends = current_leg(leg, fleet.waypoints_m, fleet.n_waypoints, fleet.start_m)
-            newly = active & (leg >= fleet.n_waypoints)
-            if newly.any():
-                agents.arrived(tick, newly)
-                if recorder is not None:
-                    recorder.arrived(tick, newly)
-                active &= ~newly
-                i, j, dist = finder.pairs(q, active, pair_range_m)
-            near = dist <= sense_range_m  # cheap prefilter: only these can be sensed
-            si, sj = i[near], j[near]
-            perception = sense(q, theta, fleet.radius_m, np.concatenate((si, sj)), np.concatenate((sj, si)), params.sensor)
-            q_o, q_d = leg_ends
-            theta_t = target_heading(q, q_o, q_d, params.navigation.Kp, params.navigation.Rp_m)
-            u_cmd, v_cmd, w_max = law(theta, theta_t, perception, params)
-            agents.observe_law(active, wrap_angle(theta_t - theta), u_cmd, w_max)
-            if history is not None:
-                history.add(
-                    tick, position_m=q, theta_rad=theta, theta_t_rad=theta_t, speed_cmd_mps=v_cmd,
-                    turn_rate_cmd_rad_s=u_cmd, w_max=w_max, active=active,
-                )
-            world.command(u_cmd, v_cmd)
+        world.command(u_cmd, v_cmd)
         if recorder is not None:
             recorder.events(separation, world.limited_ticks > 0)
             if tick % record_every == 0:

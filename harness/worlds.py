@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from aircraft.geodesy import LocalFrame
-from aircraft.jsbsim_fleet import G_MPS2, JSBSimFleet
+from aircraft.jsbsim_fleet import JSBSimFleet
 from aircraft.unicycle import UnicycleLimits, UnicyclePlant
-from controllers.autopilot import AutopilotGains, AutopilotState, autopilot_step
+from controllers.autopilot import G_MPS2, AutopilotGains, AutopilotState, autopilot_step
 from harness.profiles import load_profile
 from harness.scaling import cruise_altitude_m
 from harness.scenario import Fleet, Scenario
@@ -89,13 +89,15 @@ class SixDofWorld:
         )
         gains = [p.autopilot_gains() for p in self.profiles]
         self.gains = AutopilotGains(**{f: np.array([getattr(g, f) for g in gains]) for f in AutopilotGains.__dataclass_fields__})
-        self.limits = np.array(
-            [
-                (p.limits.min_agl_m, math.radians(p.limits.max_bank_deg), math.radians(p.limits.max_pitch_deg), p.limits.max_load_factor, p.limits.min_load_factor)
-                for p in self.profiles
-            ]
+        # divergence limits, one array per kind: min AGL, max |bank|, max |pitch|, max and min load factor
+        self.limits_by_kind = tuple(
+            np.array(
+                [
+                    (p.limits.min_agl_m, math.radians(p.limits.max_bank_deg), math.radians(p.limits.max_pitch_deg), p.limits.max_load_factor, p.limits.min_load_factor)
+                    for p in self.profiles
+                ]
+            ).T.copy()
         )
-        self.limits_by_kind = tuple(self.limits.T.copy())
         self.ap_state = AutopilotState.initial(n)
         self.turn_rate_max_rad_s = fleet.turn_rate_max_rad_s
         self._clipped = np.zeros(n, dtype=bool)

@@ -60,7 +60,9 @@ def test_expected_entities_exist(tail_chase):
         for prefix in ("/world/aircraft/", "/world/zones/", "/world/sensors/", "/world/trails/", "/world/routes/", "/world/paths/"):
             assert prefix + agent in entities
         for plot in ("speed", "turn_rate", "avoidance_weight"):
-            assert f"/plots/{plot}/{agent}" in entities and f"/plots/{plot}/{agent}/cmd" in entities or plot == "avoidance_weight"
+            assert f"/plots/{plot}/{agent}" in entities
+        for plot in ("speed", "turn_rate"):  # achieved beside commanded
+            assert f"/plots/{plot}/{agent}/cmd" in entities
     assert {"/plots/separation/rear-front", "/plots/separation/required", "/events", "/pairs/rear-front", "/world"} <= entities
     assert {"/__properties/scenario", "/__properties/law", "/__properties/headline"} <= entities
 
