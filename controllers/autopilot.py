@@ -100,11 +100,20 @@ def bank_from_turn_rate(u_rad_s, meas, V, state, gains: AutopilotGains, dt_s):
     return bank, np.where(limited, state.turn_integral, integral), limited
 
 
-def autopilot_step(state: AutopilotState, gains: AutopilotGains, trim, u_cmd, v_cmd, altitude_ref_m, meas, dt_s):
-    """One autopilot step; ``meas`` has bank, pitch, p, q, r, airspeed, altitude arrays."""
-    V = np.maximum(meas.airspeed_mps, 1.0)  # guards the divisions; a stalled aircraft is caught elsewhere
-    bank_c, turn_i, bank_limited = bank_from_turn_rate(u_cmd, meas, V, state, gains, dt_s)
+def pitch_from_altitude(altitude_ref_m, meas, state: AutopilotState, gains: AutopilotGains, dt_s):
+    """Pitch deviation from trim for the altitude error (PI, no integration into the pitch limit)."""
+    alt_err = altitude_ref_m - meas.altitude_m
+    alt_i = state.altitude_integral + alt_err * dt_s
+    pitch_raw = gains.altitude_kp * alt_err + gains.altitude_ki * alt_i
+    pitch_dev = _clip(pitch_raw, -gains.pitch_max_rad, gains.pitch_max_rad)
+    return pitch_dev, np.where(pitch_dev == pitch_raw, alt_i, state.altitude_integral)
 
+
+def surfaces_from(bank_c, pitch_dev, v_cmd, meas, V, state: AutopilotState, gains: AutopilotGains, trim, dt_s):
+    """The innermost loops: bank and pitch commands, airspeed and yaw rate to the four controls.
+
+    Returns ``(aileron, elevator, rudder, throttle, roll_integral, airspeed_integral)``.
+    """
     # aileron_from_roll
     bank_err = bank_c - meas.bank_rad
     roll_i = state.roll_integral + bank_err * dt_s
@@ -112,12 +121,7 @@ def autopilot_step(state: AutopilotState, gains: AutopilotGains, trim, u_cmd, v_
     aileron = _clip(aileron_raw, -1.0, 1.0)
     roll_i = np.where(aileron == aileron_raw, roll_i, state.roll_integral)  # anti-windup
 
-    # pitch_from_altitude, elevator_from_pitch
-    alt_err = altitude_ref_m - meas.altitude_m
-    alt_i = state.altitude_integral + alt_err * dt_s
-    pitch_raw = gains.altitude_kp * alt_err + gains.altitude_ki * alt_i
-    pitch_dev = _clip(pitch_raw, -gains.pitch_max_rad, gains.pitch_max_rad)
-    alt_i = np.where(pitch_dev == pitch_raw, alt_i, state.altitude_integral)
+    # elevator_from_pitch
     pitch_err = trim.pitch_rad + pitch_dev - meas.pitch_rad
     elevator = _clip(trim.elevator - gains.pitch_kp * pitch_err + gains.pitch_kd * meas.q_rad_s, -1.0, 1.0)
 
@@ -131,6 +135,14 @@ def autopilot_step(state: AutopilotState, gains: AutopilotGains, trim, u_cmd, v_
     # rudder_from_yaw_rate: damp r about the steady coordinated-turn body yaw rate
     r_ref = G_MPS2 * np.sin(meas.bank_rad) / V
     rudder = _clip(trim.rudder + gains.yaw_kr * (meas.r_rad_s - r_ref), -1.0, 1.0)
+    return aileron, elevator, rudder, throttle, roll_i, v_i
 
+
+def autopilot_step(state: AutopilotState, gains: AutopilotGains, trim, u_cmd, v_cmd, altitude_ref_m, meas, dt_s):
+    """One autopilot step; ``meas`` has bank, pitch, p, q, r, airspeed, altitude arrays."""
+    V = np.maximum(meas.airspeed_mps, 1.0)  # guards the divisions; a stalled aircraft is caught elsewhere
+    bank_c, turn_i, bank_limited = bank_from_turn_rate(u_cmd, meas, V, state, gains, dt_s)
+    pitch_dev, alt_i = pitch_from_altitude(altitude_ref_m, meas, state, gains, dt_s)
+    aileron, elevator, rudder, throttle, roll_i, v_i = surfaces_from(bank_c, pitch_dev, v_cmd, meas, V, state, gains, trim, dt_s)
     new_state = AutopilotState(bank_c, turn_i, roll_i, alt_i, v_i)
     return new_state, Surfaces(aileron, elevator, rudder, throttle, bank_limited)

@@ -1,4 +1,4 @@
-"""Command line: ``harness run``, ``harness check``, ``harness reference``.
+"""Command line: ``harness run``, ``check``, ``view``, ``snapshot``, ``bench``, ``gains``, ``reference``.
 
 Exit status: 0 when the run completed and its [expect] holds, 1 when it does
 not (or the run failed), 2 on bad input (with a message, never a traceback).
@@ -139,6 +139,55 @@ def cmd_bench(args) -> int:
     return EXIT_OK
 
 
+def cmd_gains(args) -> int:
+    import dataclasses
+    import warnings
+
+    from aircraft.linear_model import linearize
+    from harness.gain_analysis import analyse, design_points
+    from harness.gain_design import DesignError, design_gains
+    from harness.gain_report import render, write_report
+    from harness.profiles import PROFILE_DIR, Gains, available_profiles, load_profile, write_gains
+
+    if args.aircraft not in available_profiles():
+        raise ConfigError("harness gains", [Problem("AIRCRAFT", args.aircraft, f"one of {', '.join(available_profiles())}")])
+    profile = load_profile(args.aircraft)
+    overrides = {}
+    names = {f.name for f in dataclasses.fields(Gains)}
+    for item in args.set or []:
+        key, sep, value = item.partition("=")
+        try:
+            if not sep or key not in names:
+                raise ValueError
+            overrides[key] = float(value)
+        except ValueError:
+            raise ConfigError("--set", [Problem(key, value if sep else ABSENT, f"NAME=NUMBER with NAME one of {', '.join(sorted(names))}")]) from None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # python-control's notes on discrete-time margins and unused signals
+        cruise = design_points(profile)[1]
+        try:
+            design = design_gains(linearize(profile.jsbsim_model(), cruise), profile.design, profile.gains.pitch_max_deg)
+        except DesignError as exc:
+            raise ConfigError(str(PROFILE_DIR / f"{profile.name}.toml"), [Problem(f"design.{exc.key}", exc.value, exc.expected)]) from None
+        gains = design.gains if args.write else dataclasses.replace(profile.gains, **overrides)
+        if args.write and overrides:
+            gains = dataclasses.replace(gains, **overrides)
+        analysis = analyse(profile, profile.autopilot_gains(gains), progress=_progress_printer(f"gains {profile.name}"))
+    if args.write:
+        analysis = dataclasses.replace(analysis, profile=dataclasses.replace(profile, gains=gains))
+    print(render(analysis, design))
+    out = write_report(analysis, design, Path(args.out) / profile.name)
+    print(f"report: {out}")
+    if args.write:
+        if not analysis.passed:
+            print(f"harness gains: the designed gains fail their checks; {PROFILE_DIR / (profile.name + '.toml')} left unchanged", file=sys.stderr)
+            return EXIT_EXPECT_FAILED
+        path = PROFILE_DIR / f"{profile.name}.toml"
+        write_gains(path, gains, f"designed by `harness gains {profile.name} --write` from [design]")
+        print(f"gains written to {path}")
+    return EXIT_OK if analysis.passed else EXIT_EXPECT_FAILED
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="harness", description="Validation harness for the Roelofsen-Martinoli-Gillet deconfliction law.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -187,6 +236,13 @@ def make_parser() -> argparse.ArgumentParser:
     bench.add_argument("--duration", type=float, metavar="S", help="simulated seconds per run (default 30; record: 300)")
     bench.add_argument("--repeats", type=int, default=3, help="best of this many runs (default 3)")
     bench.set_defaults(func=cmd_bench)
+
+    gains = sub.add_parser("gains", help="linearize an aircraft, check (or design) its inner-loop gains, write a report")
+    gains.add_argument("aircraft", metavar="AIRCRAFT", help="aircraft profile name (aircraft/profiles/NAME.toml)")
+    gains.add_argument("--write", action="store_true", help="design the gains from the profile's [design] targets and, if they pass, store them in the profile")
+    gains.add_argument("--set", action="append", metavar="NAME=VALUE", help="try a changed gain (repeatable), e.g. --set roll_kp=0.3")
+    gains.add_argument("--out", default="runs/gains", help="report directory (default runs/gains; the report goes in OUT/AIRCRAFT/)")
+    gains.set_defaults(func=cmd_gains)
 
     ref = sub.add_parser("reference", help="print the scenario file reference (Markdown)")
     ref.set_defaults(func=cmd_reference)

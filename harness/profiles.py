@@ -7,6 +7,7 @@ gains. The turn-rate limit is derived, never stored: ``g tan(phi_max) / V``.
 """
 
 import math
+import os
 import tomllib
 from dataclasses import dataclass, fields
 from functools import cache
@@ -73,6 +74,27 @@ class Gains:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Design:
+    """Targets of the inner-loop design (``harness gains``), successive loop closure.
+
+    Each loop is a second-order closed loop of the given natural frequency
+    and damping on a reduced model of the aircraft; an outer loop is slower
+    than its inner loop by the separation factor."""
+
+    roll_bandwidth_rad_s: float = setting(gt=0, unit="rad/s", doc="natural frequency of the bank loop")
+    roll_damping: float = setting(gt=0, doc="damping ratio of the bank loop")
+    roll_integral_ratio: float = setting(10.0, ge=1, doc="the bank PI zero sits this factor below the roll bandwidth")
+    turn_separation: float = setting(gt=1, doc="roll bandwidth / bandwidth of the turn-rate integral")
+    pitch_bandwidth_rad_s: float = setting(gt=0, unit="rad/s", doc="natural frequency of the pitch loop")
+    pitch_damping: float = setting(gt=0, doc="damping ratio of the pitch loop")
+    altitude_separation: float = setting(gt=1, doc="pitch bandwidth / altitude bandwidth")
+    altitude_damping: float = setting(gt=0, doc="damping ratio of the altitude loop")
+    airspeed_bandwidth_rad_s: float = setting(gt=0, unit="rad/s", doc="natural frequency of the airspeed loop")
+    airspeed_damping: float = setting(gt=0, doc="damping ratio of the airspeed loop")
+    dutch_roll_damping: float = setting(gt=0, lt=1, doc="Dutch-roll damping ratio the yaw damper sets")
+
+
+@dataclass(frozen=True, kw_only=True)
 class Profile:
     name: str = setting(doc="profile name, as agents name it in `aircraft`")
     description: str = setting("")
@@ -81,6 +103,7 @@ class Profile:
     defaults: Defaults = setting()
     limits: Limits = setting()
     gains: Gains = setting()
+    design: Design = setting()
 
     def turn_rate_limit_rad_s(self, speed_mps: float) -> float:
         """Steady coordinated turn at the bank limit: g tan(phi_max) / V."""
@@ -91,8 +114,9 @@ class Profile:
             return JSBSimModel(self.model.jsbsim_name)
         return JSBSimModel(self.model.jsbsim_name, MODEL_DIR / "aircraft", MODEL_DIR / "engine")
 
-    def autopilot_gains(self) -> AutopilotGains:
-        g, e = self.gains, self.envelope
+    def autopilot_gains(self, gains: Gains | None = None) -> AutopilotGains:
+        """The profile's gains (or ``gains``) with its bank and bank-rate limits."""
+        g, e = gains or self.gains, self.envelope
         same_name = {f.name: getattr(g, f.name) for f in fields(Gains) if f.name != "pitch_max_deg"}
         return AutopilotGains(
             bank_max_rad=math.radians(e.bank_max_deg),
@@ -114,6 +138,10 @@ def load_profile_file(path: Path) -> Profile:
         raise ConfigError(str(path), [Problem("", ABSENT, "no such aircraft profile")]) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(str(path), [Problem("", ABSENT, f"not valid TOML: {exc}")]) from None
+    return _build_profile(raw, path)
+
+
+def _build_profile(raw: dict, path: Path) -> Profile:
     problems: list[Problem] = []
     profile = build(Profile, raw, "", problems)
     if profile is not None and profile.name != path.stem:
@@ -126,3 +154,28 @@ def load_profile_file(path: Path) -> Profile:
 @cache
 def load_profile(name: str) -> Profile:
     return load_profile_file(PROFILE_DIR / f"{name}.toml")
+
+
+def write_gains(path: Path, gains: Gains, comment: str) -> None:
+    """Replace the ``[gains]`` table of a profile file in place, keeping every other line.
+
+    The new text is parsed first and must give back ``gains``; it is then
+    written to a temporary file and renamed, so a failure leaves the old
+    profile whole."""
+    lines = path.read_text().splitlines()
+    start = next((k for k, line in enumerate(lines) if line.split("#")[0].strip() == "[gains]"), None)
+    if start is None:
+        raise ConfigError(str(path), [Problem("gains", ABSENT, "a [gains] table to write into")])
+    end = next((k for k in range(start + 1, len(lines)) if lines[k].lstrip().startswith("[")), len(lines))
+    while end > start + 1 and not lines[end - 1].strip():
+        end -= 1
+    table = [f"[gains]{' ' * 19}# {comment}"] + [f"{f.name} = {getattr(gains, f.name)!r}" for f in fields(Gains)]
+    text = "\n".join(lines[:start] + table + lines[end:]) + "\n"
+    written = _build_profile(tomllib.loads(text), path)
+    if written.gains != gains:
+        raise ConfigError(str(path), [Problem("gains", written.gains, f"{gains} after writing")])
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    load_profile.cache_clear()
+

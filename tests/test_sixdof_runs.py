@@ -15,12 +15,12 @@ from test_cli import harness
 # regression check that catches a changed law, loop, scaling or model while
 # tolerating floating-point differences between platforms.
 FOUND = {
-    ("paper_head_on", "aerosonde"): (414.624, 0, True),
-    ("paper_head_on", "c172p"): (1245.430, 0, True),
-    ("paper_five_crossing", "aerosonde"): (555.039, 0, True),
-    ("paper_five_crossing", "c172p"): (1665.565, 0, True),
-    ("circle_swap_8", "aerosonde"): (514.715, 0, True),
-    ("circle_swap_8", "c172p"): (1544.336, 0, True),
+    ("paper_head_on", "aerosonde"): (416.582, 0, True),
+    ("paper_head_on", "c172p"): (1261.143, 0, True),
+    ("paper_five_crossing", "aerosonde"): (553.966, 0, True),
+    ("paper_five_crossing", "c172p"): (1661.952, 0, True),
+    ("circle_swap_8", "aerosonde"): (515.563, 0, True),
+    ("circle_swap_8", "c172p"): (1548.549, 0, True),
     # the tail chases start at their closest: the margin is the initial one;
     # the front aircraft's destination lies beyond the run
     ("paper_tail_chase", "aerosonde"): (459.017, 0, False),
@@ -126,7 +126,7 @@ def test_6dof_summary_has_the_inner_loop_metrics():
 REGRESSION = SCENARIOS.parent / "tests" / "regressions" / "turn_limited_15dps_seed6.toml"
 
 
-@pytest.mark.parametrize("aircraft, depth_m", [("aerosonde", 57.093), ("c172p", 144.645)])
+@pytest.mark.parametrize("aircraft, depth_m", [("aerosonde", 68.097), ("c172p", 128.274)])
 def test_turn_limited_counterexample_intrudes_in_6dof_and_says_why(aircraft, depth_m):
     # The unicycle counterexample (tests/regressions/) flown by aircraft: it
     # intrudes deeper than the unicycle (0.37 r); the diagnosis names the limit.

@@ -1,0 +1,149 @@
+"""Gain validation: linear models from JSBSim, margins with python-control, linear against JSBSim."""
+
+import dataclasses
+import shutil
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+
+from aircraft.linear_model import linearize
+from harness.cli import main
+from harness.gain_analysis import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, STEP_AGREEMENT, analyse, analyse_point, design_points
+from harness.gain_design import DesignError, design_gains
+from harness.loops import margins
+from harness.profiles import PROFILE_DIR, available_profiles, load_profile, load_profile_file, write_gains
+
+AIRCRAFT = available_profiles()
+
+
+@pytest.fixture(autouse=True)
+def _quiet():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # python-control's notes on discrete margins and unused signals
+        yield
+
+
+@pytest.fixture(scope="module")
+def analyses():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return {name: analyse(load_profile(name)) for name in AIRCRAFT}
+
+
+def test_margin_reader_matches_the_analytic_margins():
+    # L = 2 / (s (s+1) (s+2)): phase -180 deg at w = sqrt(2) where |L| = 1/3, so GM = 20 log10 3.
+    # Sampled at 1 kHz the hold adds 0.04 deg of lag at the crossover: 0.1 dB / 0.2 deg cover it.
+    L = ct.c2d(ct.ss(ct.tf([2], [1, 3, 2, 0])), 1e-3, "zoh")
+    m = margins(L)
+    _, pm_ref, _, _, wgc_ref, _ = ct.stability_margins(ct.tf([2], [1, 3, 2, 0]))
+    assert m.gain_margin_db == pytest.approx(20 * np.log10(3.0), abs=0.1)
+    assert m.phase_crossover_rad_s == pytest.approx(np.sqrt(2.0), rel=1e-3)
+    assert m.phase_margin_deg == pytest.approx(pm_ref, abs=0.2)
+    assert m.crossover_rad_s == pytest.approx(wgc_ref, rel=1e-3)
+
+
+@pytest.mark.parametrize("name", AIRCRAFT)
+def test_linear_model_is_in_si_units_and_splits_cleanly(name):
+    profile = load_profile(name)
+    point = design_points(profile)[1]
+    model = linearize(profile.jsbsim_model(), point)
+    i = model.states.index
+    # h' = V sin(theta - alpha): d h' / d theta is the airspeed in m/s (feet would give 3.28 V)
+    assert model.A[i("altitude_m"), i("pitch_rad")] == pytest.approx(point.speed_mps, rel=0.01)
+    assert model.trim["airspeed_mps"] == pytest.approx(point.speed_mps, rel=1e-3)
+    assert model.coupling() < 0.05  # wings-level: the two parts hardly touch
+    lon, lat = model.longitudinal(), model.lateral()
+    assert set(lon.input_labels) == {"throttle", "elevator"} and set(lat.input_labels) == {"aileron", "rudder"}
+    assert 0.2 < model.thrust_lag_s < 5.0  # a propeller spins up in about a second
+
+
+@pytest.mark.parametrize("name", AIRCRAFT)
+def test_shipped_gains_meet_the_margins_at_every_design_point(analyses, name):
+    a = analyses[name]
+    assert len(a.points) == 3
+    for p in a.points:
+        assert p.stable, f"{name} at {p.point.speed_mps} m/s: closed loop unstable"
+        for lp in p.loops:
+            m = lp.margins
+            where = f"{name} {lp.loop} at {p.point.speed_mps} m/s"
+            assert m.gain_margin_db >= MIN_GAIN_MARGIN_DB, where
+            assert m.lower_gain_margin_db <= -MIN_GAIN_MARGIN_DB, where
+            assert m.phase_margin_deg >= MIN_PHASE_MARGIN_DEG, where
+        assert p.law.passed, f"{name} at {p.point.speed_mps} m/s: turn-rate loop {p.law.ratio:.2f}x the law"
+    assert a.passed, a.failures()
+
+
+@pytest.mark.parametrize("name", AIRCRAFT)
+def test_linear_and_jsbsim_step_responses_agree(analyses, name):
+    for p in analyses[name].points:
+        for s in p.steps:
+            assert s.error <= STEP_AGREEMENT, f"{name} {s.name} step at {p.point.speed_mps} m/s: {100 * s.error:.1f} %"
+            # the comparison is not vacuous: the response moved by the order of the step
+            assert np.max(np.abs(s.nonlinear)) > 0.5 * s.size
+
+
+@pytest.mark.parametrize("name", AIRCRAFT)
+def test_shipped_gains_are_the_designed_gains(name):
+    profile = load_profile(name)
+    design = design_gains(linearize(profile.jsbsim_model(), design_points(profile)[1]), profile.design, profile.gains.pitch_max_deg)
+    assert design.gains == profile.gains  # `harness gains NAME --write` is what the profile holds
+    assert design.dutch_roll_damping_closed == pytest.approx(profile.design.dutch_roll_damping, abs=1e-6)
+
+
+def test_a_bad_gain_set_is_reported_failing():
+    profile = load_profile("aerosonde")
+    # a roll gain 25x too high: the bank loop crosses over far above the airframe's roll mode
+    bad = profile.autopilot_gains(dataclasses.replace(profile.gains, roll_kp=profile.gains.roll_kp * 25))
+    result = analyse_point(profile, bad, design_points(profile)[1])
+    assert not result.passed
+    roll = next(lp for lp in result.loops if lp.loop == "roll")
+    assert not roll.passed
+    assert roll.margins.phase_margin_deg < MIN_PHASE_MARGIN_DEG
+
+
+def test_profile_gains_round_trip(tmp_path):
+    source = PROFILE_DIR / "c172p.toml"
+    copy = tmp_path / "c172p.toml"
+    shutil.copy(source, copy)
+    original = load_profile_file(copy)
+    changed = dataclasses.replace(original.gains, roll_kp=0.123456789, yaw_kr=2.5)
+    write_gains(copy, changed, "test")
+    again = load_profile_file(copy)
+    assert again.gains == changed
+    assert dataclasses.replace(again, gains=original.gains) == original  # nothing else moved
+    before = [line for line in source.read_text().splitlines() if "=" not in line or line.split("=")[0].strip() not in changed.__dataclass_fields__]
+    after = [line for line in copy.read_text().splitlines() if "=" not in line or line.split("=")[0].strip() not in changed.__dataclass_fields__]
+    assert [b for b in before if not b.startswith("[gains]")] == [a for a in after if not a.startswith("[gains]")]  # comments kept
+
+
+def test_gains_cli_rejects_bad_input(capsys):
+    assert main(["gains", "no_such_aircraft"]) == 2
+    assert "no_such_aircraft" in capsys.readouterr().err
+    assert main(["gains", "aerosonde", "--set", "roll_kpp=1"]) == 2
+    err = capsys.readouterr().err
+    assert "roll_kpp" in err and "roll_kp" in err
+
+
+def test_gains_cli_writes_a_report(tmp_path, capsys):
+    assert main(["gains", "aerosonde", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "gains of aerosonde: PASS" in out
+    report = tmp_path / "aerosonde" / "report.md"
+    text = report.read_text()
+    assert "![Bode](bode.png)" in text and "PASS" in text
+    for png in ("bode.png", "steps.png", "linear_vs_jsbsim.png"):
+        assert (tmp_path / "aerosonde" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a failing gain set exits 1 and says why
+    assert main(["gains", "aerosonde", "--out", str(tmp_path), "--set", f"roll_kp={load_profile('aerosonde').gains.roll_kp * 25}"]) == 1
+    assert "roll loop" in capsys.readouterr().out
+
+
+def test_an_unreachable_design_target_names_its_key():
+    profile = load_profile("c172p")
+    model = linearize(profile.jsbsim_model(), design_points(profile)[1])
+    # the c172p's pitch stiffness alone gives 5.9 rad/s: a slower pitch loop needs positive feedback
+    with pytest.raises(DesignError) as err:
+        design_gains(model, dataclasses.replace(profile.design, pitch_bandwidth_rad_s=3.0), profile.gains.pitch_max_deg)
+    assert err.value.key == "pitch_bandwidth_rad_s" and "5.9" in err.value.expected
