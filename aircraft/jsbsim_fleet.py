@@ -192,6 +192,23 @@ class JSBSimFleet:
         self.raw = None
         self.read()
 
+    def set_air(self, wind_east_mps: float, wind_north_mps: float, turbulence_severity: int):
+        """Steady wind and turbulence, from now on.
+
+        JSBSim's trim re-runs the initial conditions, which reset the wind, so
+        the air is set after the trim: the aircraft start trimmed in still air
+        and meet the wind at t = 0 as a gust front, which the autopilot rides
+        out (the airspeed transient is the wind speed). Turbulence uses each
+        instance's own seed (set after the trim as well)."""
+        for fdm in self.fdms:
+            fdm["atmosphere/wind-east-fps"] = wind_east_mps / FT_M
+            fdm["atmosphere/wind-north-fps"] = wind_north_mps / FT_M
+            if turbulence_severity:
+                fdm["atmosphere/turb-type"] = 3  # milspec (Dryden); type 1 does nothing
+                fdm["atmosphere/turbulence/milspec/severity"] = int(turbulence_severity)
+                # the low-altitude model needs a surface wind: MIL-F-8785C's 15/30/45 kt for light/moderate/severe
+                fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = (15.0, 30.0, 45.0)[min(2, (turbulence_severity - 1) // 2)] * 1.68781
+
     def read(self):
         """Read every aircraft's state into ``self.raw`` (N, len(READ)) and derived SI arrays."""
         raw = np.array([g() for g in self._getters]).reshape(len(self.fdms), len(READ))

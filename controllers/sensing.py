@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers import noise
 from controllers.angles import wrap_angle
 from controllers.params import as_float_arrays, per_agent, require
 
@@ -63,3 +64,42 @@ def sense(position_m, theta_rad, radius_m, i, j, sensor: SensorParams) -> Percep
     alpha = per_agent(sensor.alpha_s_rad, n)[i]
     seen = (distance < rs) & (np.abs(bearing) <= alpha)
     return Perception(i=i[seen], j=j[seen], bearing_rad=bearing[seen], distance_m=distance[seen])
+
+
+@dataclass(frozen=True, eq=False)
+class SensorErrors:
+    """Imperfections of a real sensor, applied after the footprint test; scalars."""
+
+    range_noise_m: float = 0.0  # standard deviation of the surface-distance error
+    bearing_noise_rad: float = 0.0  # standard deviation of the bearing error
+    dropout_probability: float = 0.0  # each detection is lost with this probability, independently
+    seed: int = 0
+
+    def __post_init__(self):
+        require(self, "range_noise_m", np.asarray(self.range_noise_m) >= 0, "a standard deviation >= 0 m")
+        require(self, "bearing_noise_rad", np.asarray(self.bearing_noise_rad) >= 0, "a standard deviation >= 0 rad")
+        require(self, "dropout_probability", (np.asarray(self.dropout_probability) >= 0) & (np.asarray(self.dropout_probability) < 1), "a probability in [0, 1)")
+
+    @property
+    def perfect(self) -> bool:
+        return self.range_noise_m == 0 and self.bearing_noise_rad == 0 and self.dropout_probability == 0
+
+
+# independent streams of the counter-based generator
+_RANGE, _BEARING, _DROPOUT = 1, 2, 3
+
+
+def degrade(perception: Perception, errors: SensorErrors, step: int) -> Perception:
+    """What a noisy, lossy sensor reports of the detections at law step ``step``.
+
+    Each error is a function of (seed, agent i, target j, step) alone
+    (:mod:`controllers.noise`), so it is the same whatever else is sensed.
+    The footprint test stays on the true geometry: noise moves a detection's
+    reported distance and bearing, it does not make a target appear."""
+    if errors.perfect:
+        return perception
+    i, j = perception.i, perception.j
+    keep = noise.uniform(errors.seed, _DROPOUT, step, i, j) >= errors.dropout_probability
+    distance = perception.distance_m + errors.range_noise_m * noise.normal(errors.seed, _RANGE, step, i, j)
+    bearing = wrap_angle(perception.bearing_rad + errors.bearing_noise_rad * noise.normal(errors.seed, _BEARING, step, i, j))
+    return Perception(i=i[keep], j=j[keep], bearing_rad=bearing[keep], distance_m=distance[keep])

@@ -94,3 +94,31 @@ def bench_record(n_aircraft: int = 10, aircraft: str = "aerosonde", duration_s: 
     out(f"  run with recording    {r:8.2f} s   (+{(r / p - 1) * 100:.1f} %; target <= 10 %)")
     out(f"  recording size        {size / 2**20:8.2f} MiB = {per_minute:.3f} MiB per aircraft-minute (target <= 1)")
     return p, r, per_minute
+
+
+def bench_sweep(runs: int = 8, workers: int = 2, base: str = "scenarios/paper_five_crossing.toml", out=print):
+    """Parallel efficiency of a campaign of 6-DOF runs: the same runs on 1 and on ``workers`` processes."""
+    import hashlib
+    import tempfile
+    from pathlib import Path
+
+    from harness.sweep import Campaign, LocalExecutor, run_campaign
+
+    path = Path(base).resolve()
+    campaign = Campaign(
+        name="bench", description="", source=path, base=path, mode="6dof", seed=1, seeds=runs, fixed=(), keys=(),
+        design="single", points=((),), base_digest=hashlib.sha256(path.read_bytes()).hexdigest()[:16],
+    )
+    out(f"sweep benchmark: {runs} x {path.stem} in 6-DOF, on 1 and on {workers} local processes")
+    times = {}
+    results = {}
+    for n in (1, workers):
+        with tempfile.TemporaryDirectory() as tmp:
+            started = time.perf_counter()
+            rows, _ = run_campaign(campaign, Path(tmp), LocalExecutor(n))
+            times[n] = time.perf_counter() - started
+            results[n] = [(r["min_margin_m"], r["intrusions"]) for r in rows]
+        out(f"  {n} worker(s): {times[n]:8.2f} s")
+    speedup = times[1] / times[workers]
+    out(f"  speed-up {speedup:.2f} on {workers} workers (target >= 1.8); results identical: {results[1] == results[workers]}")
+    return speedup

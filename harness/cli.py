@@ -1,4 +1,4 @@
-"""Command line: ``harness run``, ``check``, ``view``, ``snapshot``, ``bench``, ``gains``, ``reference``.
+"""Command line: ``harness run``, ``check``, ``view``, ``snapshot``, ``bench``, ``gains``, ``sweep``, ``baseline``, ``reference``.
 
 Exit status: 0 when the run completed and its [expect] holds, 1 when it does
 not (or the run failed), 2 on bad input (with a message, never a traceback).
@@ -130,10 +130,12 @@ def cmd_reference(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from harness.bench import bench_6dof, bench_record
+    from harness.bench import bench_6dof, bench_record, bench_sweep
 
     if args.what == "record":
         bench_record(aircraft=args.aircraft, duration_s=args.duration or 300.0, repeats=args.repeats)
+    elif args.what == "sweep":
+        bench_sweep(runs=args.runs, workers=args.workers)
     else:
         bench_6dof(sizes=args.sizes, aircraft=args.aircraft, duration_s=args.duration or 30.0, repeats=args.repeats)
     return EXIT_OK
@@ -188,6 +190,86 @@ def cmd_gains(args) -> int:
     return EXIT_OK if analysis.passed else EXIT_EXPECT_FAILED
 
 
+def _campaign_progress(label: str):
+    """``show(done, total, failed)``: a live line on a terminal, a line per tenth otherwise."""
+    start = time.monotonic()
+    tty = sys.stderr.isatty()
+    last = [-1]
+
+    def show(done: int, total: int, failed: int):
+        elapsed = time.monotonic() - start
+        tenth = (10 * done) // max(total, 1)
+        if not tty and tenth == last[0] and done < total:
+            return
+        last[0] = tenth
+        text = f"{label}: {done}/{total} runs ({failed} not completed)  {elapsed:6.1f} s"
+        sys.stderr.write(("\r" + text) if tty else text + "\n")
+        if tty and done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
+
+
+def cmd_sweep(args) -> int:
+    from harness.campaign_stats import aggregate
+    from harness.sweep import DaskExecutor, LocalExecutor, load_campaign, run_campaign
+    from harness.sweep_report import table, write_plots, write_report, write_tables
+
+    campaign = load_campaign(args.file)
+    if args.workers < 1:
+        raise ConfigError("--workers", [Problem("", args.workers, "a number of processes >= 1")])
+    executor = DaskExecutor(args.scheduler) if args.scheduler else LocalExecutor(args.workers)
+    out_dir = Path(args.out) / campaign.name
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        rows, ran = run_campaign(campaign, out_dir, executor, progress=_campaign_progress(f"sweep {campaign.name}"))
+    except (KeyboardInterrupt, SystemExit) as exc:
+        done = len(list((out_dir / "runs").glob("*.json")))
+        print(f"\nharness sweep: interrupted; {done} finished runs are kept in {out_dir / 'runs'}: run the same command to resume", file=sys.stderr)
+        return exc.code if isinstance(exc, SystemExit) and isinstance(exc.code, int) else 130
+    points = aggregate(rows, campaign.keys)
+    write_tables(campaign, rows, points, out_dir)
+    plots = write_plots(campaign, rows, points, out_dir)
+    write_report(campaign, rows, points, out_dir, plots)
+    print(f"sweep {campaign.name}: {len(rows)} runs ({ran} run now, {len(rows) - ran} from a previous pass), mode {campaign.mode}")
+    print(table(campaign, points))
+    bad = [r for r in rows if r["status"] != "completed"]
+    for r in bad[:10]:
+        print(f"  run {r['index']} {r['status']}: {r['error']}")
+    if len(bad) > 10:
+        print(f"  ... and {len(bad) - 10} more (results.csv)")
+    print(f"wrote {out_dir / 'results.csv'}, aggregate.csv, report.md" + (f", {len(plots)} plot(s)" if plots else ""))
+    return EXIT_OK if not bad else EXIT_EXPECT_FAILED
+
+
+def cmd_baseline(args) -> int:
+    from harness.baseline import MODES, compare, diff_table, fly_all, read_baselines, shipped_scenarios, write_baselines
+    from harness.sweep import LocalExecutor
+
+    scenarios = shipped_scenarios()
+    if args.scenario:
+        known = {p.stem: p for p in scenarios}
+        unknown = [n for n in args.scenario if n not in known]
+        if unknown:
+            raise ConfigError("--scenario", [Problem("", n, f"one of {', '.join(known)}") for n in unknown])
+        scenarios = [known[n] for n in args.scenario]
+    modes = args.mode or list(MODES)
+    if args.action == "update" and args.set:
+        raise ConfigError("--set", [Problem("", " ".join(args.set), "no overrides for update: a baseline records the shipped scenarios as they are")])
+    measured = fly_all(LocalExecutor(args.workers), scenarios, modes, args.set or (), progress=_campaign_progress(f"baseline {args.action}"))
+    if args.action == "update":
+        for path in write_baselines(measured):
+            print(f"wrote {path}")
+        return EXIT_OK
+    baselines = {name: {m: v for m, v in modes_.items() if m in modes} for name, modes_ in read_baselines().items() if name in {p.stem for p in scenarios}}
+    verdicts = compare(baselines, measured)
+    print(diff_table(verdicts))
+    failed = [v for v in verdicts if not v.ok]
+    print(f"baseline check: {len(verdicts) - len(failed)} of {len(verdicts)} hold" + (f"; {len(failed)} FAIL" if failed else ""))
+    return EXIT_OK if not failed else EXIT_EXPECT_FAILED
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="harness", description="Validation harness for the Roelofsen-Martinoli-Gillet deconfliction law.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -229,8 +311,11 @@ def make_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="performance benchmarks (wall time)")
     bench.add_argument(
-        "what", choices=("6dof", "record"), help="6dof: bare JSBSim stepping against the full harness; record: the cost of recording"
+        "what", choices=("6dof", "record", "sweep"),
+        help="6dof: bare JSBSim stepping against the full harness; record: the cost of recording; sweep: parallel speed-up of a 6-DOF campaign",
     )
+    bench.add_argument("--runs", type=int, default=8, help="sweep: runs in the campaign (default 8)")
+    bench.add_argument("--workers", type=int, default=2, help="sweep: processes to compare against one (default 2)")
     bench.add_argument("--sizes", type=int, nargs="+", default=[1, 10, 50], metavar="N", help="fleet sizes (default 1 10 50)")
     bench.add_argument("--aircraft", default="aerosonde", help="aircraft profile (default aerosonde)")
     bench.add_argument("--duration", type=float, metavar="S", help="simulated seconds per run (default 30; record: 300)")
@@ -243,6 +328,21 @@ def make_parser() -> argparse.ArgumentParser:
     gains.add_argument("--set", action="append", metavar="NAME=VALUE", help="try a changed gain (repeatable), e.g. --set roll_kp=0.3")
     gains.add_argument("--out", default="runs/gains", help="report directory (default runs/gains; the report goes in OUT/AIRCRAFT/)")
     gains.set_defaults(func=cmd_gains)
+
+    sweep = sub.add_parser("sweep", help="run a campaign (grid or random design x seeds) and tabulate it")
+    sweep.add_argument("file", metavar="FILE", help="sweep file (scenarios/sweeps/*.toml)")
+    sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask distributed scheduler instead, e.g. tcp://10.0.0.1:8786")
+    sweep.add_argument("--out", default="runs", help="output directory (default runs/; the campaign goes in OUT/<name>/)")
+    sweep.set_defaults(func=cmd_sweep)
+
+    base = sub.add_parser("baseline", help="record (update) or check the separation margins of every shipped scenario")
+    base.add_argument("action", choices=("update", "check"))
+    base.add_argument("--mode", action="append", choices=("unicycle", "6dof"), help="only this mode (repeatable; default both)")
+    base.add_argument("--scenario", action="append", metavar="NAME", help="only this shipped scenario (repeatable)")
+    base.add_argument("--set", action="append", metavar="KEY=VALUE", help="check: fly every scenario with this override, e.g. law.Ra_m=2")
+    base.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
+    base.set_defaults(func=cmd_baseline)
 
     ref = sub.add_parser("reference", help="print the scenario file reference (Markdown)")
     ref.set_defaults(func=cmd_reference)

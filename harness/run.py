@@ -46,6 +46,12 @@ def run_scenario(scenario: Scenario, mode: str = "unicycle", source: str = "", o
     if mode not in MODES:
         raise ValueError(f"mode {mode!r}: expected one of {', '.join(MODES)}")
     overrides = list(overrides)
+    if mode == "unicycle" and not scenario.environment.calm:
+        air = scenario.environment
+        raise ConfigError(source, [
+            Problem(f"environment.{key}", getattr(air, key), "0 in unicycle mode (the paper's model flies in still air): fly wind and turbulence with --mode 6dof or twin")
+            for key in ("wind_east_mps", "wind_north_mps", "turbulence_severity") if getattr(air, key)
+        ])
     flown = scenario if mode == "unicycle" else _physical(scenario, source)
     every = record_every_ticks(flown, record_rate_hz) if record_dir is not None else 0
     recording = None if record_dir is None else Recording(record_dir, flown, mode, every)

@@ -6,11 +6,11 @@ The paper's parameters are for an agent of radius 1 and speed Vmax = 1
 
     lengths  x L        L = sixdof.length_scale_m, default the largest
                         collision_radius_m among the fleet's aircraft
-    speeds   x S_i      S_i = cruise_mps of agent i's aircraft
-    times    x L / S    S = the slowest S_i (durations, hold times)
+    speeds   x S_i      S_i = cruise_mps of agent i's aircraft (the wind: x S)
+    times    x L / S    S = the slowest S_i (durations, hold times, sensor latency)
     rates    x S / L    (K, turn-rate thresholds)
 
-so positions, waypoints, r, Rs, Ra, Rp and the acceptance radius scale by L,
+so positions, waypoints, r, Rs, Ra, Rp, the range noise and the acceptance radius scale by L,
 each agent's Vmin and Vmax by its own S_i, K by S / L. Each agent's turn
 rate is then limited by its aircraft, g tan(phi_max) / Vmax_i (the unicycle
 twin uses the same limit, so a twin run isolates the dynamics).
@@ -81,7 +81,7 @@ def physical_scenario(scenario: Scenario, problems: list[Problem]) -> Scenario:
     return dataclasses.replace(
         scenario,
         simulation=dataclasses.replace(sim, duration_s=ticks / sim.tick_rate_hz),
-        sensing=dataclasses.replace(sensing, Rs_m=sensing.Rs_m * length),
+        sensing=dataclasses.replace(sensing, Rs_m=sensing.Rs_m * length, range_noise_m=sensing.range_noise_m * length, latency_s=sensing.latency_s * time),
         law=dataclasses.replace(
             law,
             K_per_s=law.K_per_s * rate,
@@ -99,6 +99,11 @@ def physical_scenario(scenario: Scenario, problems: list[Problem]) -> Scenario:
             min_blocked_s=times(expect.min_blocked_s),
         ),
         sixdof=dataclasses.replace(scenario.sixdof, units="physical", length_scale_m=None),
+        environment=dataclasses.replace(
+            scenario.environment,
+            wind_east_mps=scenario.environment.wind_east_mps * speed,
+            wind_north_mps=scenario.environment.wind_north_mps * speed,
+        ),
     )
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.encounters import Encounter, generate_agents
 from harness.profiles import available_profiles
 from harness.schema import ABSENT, ConfigError, Problem, build, setting
 
@@ -34,6 +35,10 @@ class Sensing:
     rate_hz: int = setting(20, gt=0, unit="Hz", doc="sensor rate, at which the law also runs; divides `simulation.tick_rate_hz`")
     Rs_m: float = setting(30.0, gt=0, unit="m", doc="sensing range Rs, on the surface distance d_ij")
     alpha_s_deg: float = setting(112.5, ge=90, lt=180, unit="deg", doc="half field of view alpha_s (paper: 5pi/8)")
+    range_noise_m: float = setting(0.0, ge=0, unit="m", doc="standard deviation of the measured distance's error (seeded per agent)")
+    bearing_noise_deg: float = setting(0.0, ge=0, le=90, unit="deg", doc="standard deviation of the measured bearing's error (seeded per agent)")
+    dropout_probability: float = setting(0.0, ge=0, lt=1, doc="probability that a detection is lost, each pair and sample independently")
+    latency_s: float = setting(0.0, ge=0, le=60, unit="s", doc="age of the measurements the law acts on, rounded to whole sensor periods")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -120,6 +125,21 @@ class SixDof:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Environment:
+    """The air the aircraft fly in (`6dof` and `twin` modes; the unicycle is the paper's still air)."""
+
+    wind_east_mps: float = setting(0.0, ge=-100, le=100, unit="m/s", doc="steady wind towards the east (where the air moves to)")
+    wind_north_mps: float = setting(0.0, ge=-100, le=100, unit="m/s", doc="steady wind towards the north")
+    turbulence_severity: int = setting(
+        0, ge=0, le=7, doc="MIL-F-8785C turbulence (JSBSim milspec): 0 none, 3 moderate, 7 severe; seeded per aircraft"
+    )
+
+    @property
+    def calm(self) -> bool:
+        return self.wind_east_mps == 0 and self.wind_north_mps == 0 and self.turbulence_severity == 0
+
+
+@dataclass(frozen=True, kw_only=True)
 class Scenario:
     name: str = setting(pattern=NAME_PATTERN, doc="run name: output goes to `OUT/<name>/`")
     description: str = setting("", doc="one line shown in the report")
@@ -129,6 +149,7 @@ class Scenario:
     law: Law = setting(Law())
     agents: tuple[Agent, ...] = setting(min_items=1, doc="")
     sixdof: SixDof = setting(SixDof())
+    environment: Environment = setting(Environment())
     blocked: BlockedRule = setting(BlockedRule())
     expect: Expect = setting(Expect())
 
@@ -290,11 +311,32 @@ def parse_scenario(raw: dict, problems: list[Problem]) -> Scenario | None:
     return scenario
 
 
+def expand_encounter(raw: dict, problems: list[Problem]) -> None:
+    """Replace an ``[encounter]`` table by the agents it generates (in place)."""
+    table = raw.pop("encounter")
+    if "agents" in raw:
+        problems.append(Problem("agents", ABSENT, "no [[agents]] tables: [encounter] generates the agents", unknown=True))
+        return
+    if not isinstance(table, dict):
+        problems.append(Problem("encounter", table, "a table"))
+        return
+    encounter = build(Encounter, table, "encounter", problems)
+    seed = raw.get("seed", 0)
+    defaults = raw.get("agent_defaults", {}) if isinstance(raw.get("agent_defaults", {}), dict) else {}
+    envelope = {f.name: f.default for f in fields(Agent)}
+    numbers = {k: defaults.get(k, envelope[k]) for k in ("radius_m", "v_min_mps", "v_max_mps")}
+    if encounter is None or not isinstance(seed, int) or not all(isinstance(v, (int, float)) for v in numbers.values()):
+        return  # reported above, or by the scenario's own checks
+    raw["agents"] = generate_agents(encounter, seed, problems=problems, **numbers)
+
+
 def scenario_from_table(raw: dict, source: str = "<table>", overrides=()) -> Scenario:
-    """Validate a scenario given as a table (generated encounters, a summary's copy)."""
+    """Validate a scenario given as a table (a file, a generated encounter, a summary's copy)."""
     problems: list[Problem] = []
     raw = copy.deepcopy(raw)
     overridden = apply_overrides(raw, overrides, problems)
+    if "encounter" in raw and not problems:
+        expand_encounter(raw, problems)
     scenario = parse_scenario(raw, problems) if not problems else None
     if problems or scenario is None:
         raise ConfigError(source, problems, overridden)

@@ -4,13 +4,15 @@ Per sample, one per law step (every ``tick_rate / sensing.rate`` ticks;
 integer ``tick``, time ``tick * dt``, never accumulated):
   1. the world reports the state of all agents, and is checked for divergence;
   2. metrics observe the motion since the last sample and every candidate pair;
-  3. waypoint acceptance, sensing, the law's (u, v) command, which is then held;
+  3. waypoint acceptance, sensing (footprint, then the sensor's noise, dropout and
+     latency), the law's (u, v) command, which is then held;
   4. the world advances to the next sample: the unicycle applies its envelope
      (speed band, turn-rate limit) each tick; the 6-DOF world runs its
      autopilot at its own rate and every FDM each tick.
 The state after the last tick is observed too, so samples cover [0, duration].
 """
 
+import collections
 import math
 import time
 from dataclasses import dataclass
@@ -21,7 +23,7 @@ from aircraft.jsbsim_fleet import SetupError
 from controllers.angles import wrap_angle
 from controllers.deconfliction import LAWS, AvoidanceParams, DeconflictionParams
 from controllers.navigation import NavigationGains, target_heading
-from controllers.sensing import SensorParams, sense
+from controllers.sensing import Perception, SensorErrors, SensorParams, degrade, sense
 from controllers.waypoints import advance_waypoints, current_leg
 from harness.metrics import AgentMonitor, ApproachLog, InnerLoopMonitor, SeparationMonitor
 from harness.neighbours import NeighbourFinder
@@ -131,6 +133,15 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
     failure = None
     previous = None
     report_every = max(every, (scenario.n_ticks // 100) // every * every)
+    sensing = scenario.sensing
+    errors = SensorErrors(
+        range_noise_m=sensing.range_noise_m, bearing_noise_rad=math.radians(sensing.bearing_noise_deg),
+        dropout_probability=sensing.dropout_probability, seed=scenario.seed,
+    )
+    # the law acts on measurements this many sensor samples old; none have arrived before that
+    latency_steps = round(sensing.latency_s * sensing.rate_hz)
+    measured = collections.deque(maxlen=latency_steps + 1)
+    nothing = Perception(*(np.zeros(0, dtype=np.int64),) * 2, *(np.zeros(0),) * 2)
     started = time.perf_counter()
 
     for tick in range(0, scenario.n_ticks + 1, every):
@@ -175,6 +186,8 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
         near = dist <= sense_range_m  # cheap prefilter: only these can be sensed
         si, sj = i[near], j[near]
         perception = sense(q, theta, fleet.radius_m, np.concatenate((si, sj)), np.concatenate((sj, si)), params.sensor)
+        measured.append(degrade(perception, errors, tick // every))
+        perception = measured[0] if len(measured) > latency_steps else nothing
         q_o, q_d = leg_ends
         theta_t = target_heading(q, q_o, q_d, params.navigation.Kp, params.navigation.Rp_m)
         u_cmd, v_cmd, w_max = law(theta, theta_t, perception, params)

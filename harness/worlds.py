@@ -87,6 +87,9 @@ class SixDofWorld:
             scenario.dt_s,
             seeds,
         )
+        air = scenario.environment
+        if not air.calm:
+            self.fleet.set_air(air.wind_east_mps, air.wind_north_mps, air.turbulence_severity)
         gains = [p.autopilot_gains() for p in self.profiles]
         self.gains = AutopilotGains(**{f: np.array([getattr(g, f) for g in gains]) for f in AutopilotGains.__dataclass_fields__})
         # divergence limits, one array per kind: min AGL, max |bank|, max |pitch|, max and min load factor

@@ -4,28 +4,24 @@ import json
 
 import pytest
 
+from harness.baseline import TOLERANCE
 from harness.run import run_scenario
 from harness.scenario import load_scenario
 
 from conftest import SCENARIOS
 from test_cli import harness
 
-# Margins found for each shipped scenario and aircraft (horizontal, metres),
-# with intrusion count and arrival. Asserted to 1 % of the margin: a
-# regression check that catches a changed law, loop, scaling or model while
-# tolerating floating-point differences between platforms.
+# Margins found for each shipped scenario flown by the c172p (horizontal,
+# metres), with intrusion count and arrival; the default aircraft's are the
+# 6-DOF baselines (tests/baselines/, checked in test_sweep.py). Asserted to
+# the baseline check's tolerance, 1 % of the margin (harness/baseline.py).
 FOUND = {
-    ("paper_head_on", "aerosonde"): (416.582, 0, True),
     ("paper_head_on", "c172p"): (1261.143, 0, True),
-    ("paper_five_crossing", "aerosonde"): (553.966, 0, True),
     ("paper_five_crossing", "c172p"): (1661.952, 0, True),
-    ("circle_swap_8", "aerosonde"): (515.563, 0, True),
     ("circle_swap_8", "c172p"): (1548.549, 0, True),
     # the tail chases start at their closest: the margin is the initial one;
     # the front aircraft's destination lies beyond the run
-    ("paper_tail_chase", "aerosonde"): (459.017, 0, False),
     ("paper_tail_chase", "c172p"): (1377.051, 0, False),
-    ("paper_tail_chase_constant_speed", "aerosonde"): (459.017, 0, False),
     ("paper_tail_chase_constant_speed", "c172p"): (1377.051, 0, False),
 }
 
@@ -37,7 +33,7 @@ def test_paper_scenarios_in_6dof_as_found(name, aircraft):
     s = run_scenario(scenario, "6dof")
     margin, intrusions, arrived = FOUND[(name, aircraft)]
     assert s["status"] == "completed", s["failure"]
-    assert s["min_margin_m"] == pytest.approx(margin, rel=0.01)
+    assert s["min_margin_m"] == pytest.approx(margin, rel=TOLERANCE)
     assert s["intrusions"] == intrusions
     assert s["all_arrived"] is arrived
     for agent in s["agents"]:
