@@ -175,8 +175,7 @@ def cmd_gains(args) -> int:
         if args.write and overrides:
             gains = dataclasses.replace(gains, **overrides)
         analysis = analyse(profile, profile.autopilot_gains(gains), progress=_progress_printer(f"gains {profile.name}"))
-    if args.write:
-        analysis = dataclasses.replace(analysis, profile=dataclasses.replace(profile, gains=gains))
+    analysis = dataclasses.replace(analysis, profile=dataclasses.replace(profile, gains=gains))  # the report shows what was judged
     print(render(analysis, design))
     out = write_report(analysis, design, Path(args.out) / profile.name)
     print(f"report: {out}")
@@ -213,7 +212,7 @@ def _campaign_progress(label: str):
 
 def cmd_sweep(args) -> int:
     from harness.campaign_stats import aggregate
-    from harness.sweep import DaskExecutor, LocalExecutor, load_campaign, run_campaign
+    from harness.sweep import CampaignAborted, DaskExecutor, LocalExecutor, load_campaign, run_campaign
     from harness.sweep_report import table, write_plots, write_report, write_tables
 
     campaign = load_campaign(args.file)
@@ -224,9 +223,12 @@ def cmd_sweep(args) -> int:
     signal.signal(signal.SIGTERM, _terminate)
     try:
         rows, ran = run_campaign(campaign, out_dir, executor, progress=_campaign_progress(f"sweep {campaign.name}"))
-    except (KeyboardInterrupt, SystemExit) as exc:
+    except (KeyboardInterrupt, SystemExit, CampaignAborted) as exc:
         done = len(list((out_dir / "runs").glob("*.json")))
-        print(f"\nharness sweep: interrupted; {done} finished runs are kept in {out_dir / 'runs'}: run the same command to resume", file=sys.stderr)
+        why = f"stopped: {exc}" if isinstance(exc, CampaignAborted) else "interrupted"
+        print(f"\nharness sweep: {why}; {done} finished runs are kept in {out_dir / 'runs'}: run the same command to resume", file=sys.stderr)
+        if isinstance(exc, CampaignAborted):
+            return EXIT_EXPECT_FAILED
         return exc.code if isinstance(exc, SystemExit) and isinstance(exc.code, int) else 130
     points = aggregate(rows, campaign.keys)
     write_tables(campaign, rows, points, out_dir)

@@ -234,6 +234,10 @@ def run_one(base: str, mode: str, overrides: tuple[str, ...]) -> dict:
 
 # -- execution ---------------------------------------------------------------
 
+class CampaignAborted(Exception):
+    """The machinery under a campaign broke (a worker process died, the cluster went away)."""
+
+
 class LocalExecutor:
     """``workers`` processes on this machine (1: in this process)."""
 
@@ -248,13 +252,18 @@ class LocalExecutor:
             return
         import concurrent.futures
         import multiprocessing
+        from concurrent.futures.process import BrokenProcessPool
 
         context = multiprocessing.get_context("spawn")  # no JSBSim state crosses a fork
         with concurrent.futures.ProcessPoolExecutor(self.workers, mp_context=context) as pool:
             futures = {pool.submit(run_one, *args): spec for spec, args in tasks}
             try:
                 for future in concurrent.futures.as_completed(futures):
-                    yield futures[future], future.result()
+                    try:
+                        row = future.result()
+                    except BrokenProcessPool as exc:
+                        raise CampaignAborted(f"a worker process died ({exc})") from None
+                    yield futures[future], row
             except BaseException:
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
@@ -280,7 +289,11 @@ class DaskExecutor:
         futures = {self.client.submit(run_one, *args, pure=False, key=f"run-{spec.index}-{tag}"): spec for spec, args in tasks}
         try:
             for future in as_completed(futures):
-                yield futures[future], future.result()
+                try:
+                    row = future.result()
+                except Exception as exc:  # noqa: BLE001 - run_one itself never raises: this is the cluster
+                    raise CampaignAborted(f"the Dask cluster failed a run: {type(exc).__name__}: {exc}") from None
+                yield futures[future], row
         finally:
             self.client.cancel(list(futures))
             self.client.close()

@@ -79,7 +79,7 @@ def write_plots(campaign: Campaign, rows, points, out_dir: Path) -> list[str]:
         xs = [r[key] for r in done]
         if not xs or not _numeric(xs):
             continue
-        fig, ax = plt.subplots(figsize=(6, 4))
+        fig, ax = plt.subplots(figsize=(7, 4.2))
         margin = np.array([r["min_margin_m"] for r in done])
         hit = np.array([r["intrusions"] > 0 for r in done])
         ax.scatter(np.array(xs)[~hit], margin[~hit], s=12, alpha=0.6, label="no intrusion")
@@ -94,7 +94,7 @@ def write_plots(campaign: Campaign, rows, points, out_dir: Path) -> list[str]:
         ax.axhline(0.0, color="k", lw=0.6)
         ax.set_xlabel(key)
         ax.set_ylabel("min margin m (< 0: intrusion)")
-        ax.set_title(f"{campaign.name}: margin against {key}")
+        ax.set_title(f"{campaign.name}:\nmargin against {key}", fontsize=10)
         ax.legend(fontsize=7)
         fig.tight_layout()
         name = f"margin_vs_{key.replace('.', '_').replace('[', '_').replace(']', '')}.png"
@@ -127,7 +127,7 @@ def write_plots(campaign: Campaign, rows, points, out_dir: Path) -> list[str]:
         ax.set_xlabel(kx)
         ax.set_ylabel(ky)
         fig.colorbar(im, label="median min margin m")
-        ax.set_title(f"{campaign.name}: median margin (intrusion rate)")
+        ax.set_title(f"{campaign.name}:\nmedian margin (intrusion rate)", fontsize=10)
         fig.tight_layout()
         fig.savefig(out_dir / "heatmap.png.partial", format="png", dpi=110)
         os.replace(out_dir / "heatmap.png.partial", out_dir / "heatmap.png")
