@@ -207,7 +207,7 @@ class JSBSimFleet:
                 fdm["atmosphere/turb-type"] = 3  # milspec (Dryden); type 1 does nothing
                 fdm["atmosphere/turbulence/milspec/severity"] = int(turbulence_severity)
                 # the low-altitude model needs a surface wind: MIL-F-8785C's 15/30/45 kt for light/moderate/severe
-                fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = (15.0, 30.0, 45.0)[min(2, (turbulence_severity - 1) // 2)] * 1.68781
+                fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = (15.0, 30.0, 45.0)[min(2, (turbulence_severity - 1) // 2)] * KT_MPS / FT_M
 
     def read(self):
         """Read every aircraft's state into ``self.raw`` (N, len(READ)) and derived SI arrays."""

@@ -16,16 +16,18 @@ or the models moves them by more (halving Ra costs the head-on 9 %).
 """
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.files import write_json_atomic
+from harness.simulation import WORLD_MODES
 from harness.sweep import RunSpec
+from harness.tables import text_table
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO_DIR = ROOT / "scenarios"
 BASELINE_DIR = ROOT / "tests" / "baselines"
-MODES = ("unicycle", "6dof")
+MODES = WORLD_MODES  # both worlds; twin would fly each again
 TOLERANCE = 0.01  # relative drop of a margin that fails the check (see the module text)
 
 
@@ -62,9 +64,7 @@ def write_baselines(measured: dict, directory: Path = BASELINE_DIR) -> list[Path
     written = []
     for name, modes in sorted(measured.items()):
         path = directory / f"{name}.json"
-        tmp = path.with_name(path.name + ".partial")
-        tmp.write_text(json.dumps({m: modes[m] for m in sorted(modes)}, indent=1, sort_keys=True) + "\n")
-        os.replace(tmp, path)
+        write_json_atomic(path, {m: modes[m] for m in sorted(modes)})
         written.append(path)
     return written
 
@@ -133,5 +133,4 @@ def diff_table(verdicts: list[Verdict]) -> str:
          "ok" if v.ok else f"FAIL: {v.problem}")
         for v in verdicts
     ]
-    widths = [max(len(str(c)) for c in col) for col in zip(header, *rows)]
-    return "\n".join("  ".join(str(c).ljust(w) for c, w in zip(line, widths)) for line in [header, *rows])
+    return "\n".join(text_table(header, rows))

@@ -106,7 +106,7 @@ def bench_sweep(runs: int = 8, workers: int = 2, base: str = "scenarios/paper_fi
 
     path = Path(base).resolve()
     campaign = Campaign(
-        name="bench", description="", source=path, base=path, mode="6dof", seed=1, seeds=runs, fixed=(), keys=(),
+        name="bench", description="", base=path, mode="6dof", seed=1, seeds=runs, fixed=(), keys=(),
         design="single", points=((),), base_digest=hashlib.sha256(path.read_bytes()).hexdigest()[:16],
     )
     out(f"sweep benchmark: {runs} x {path.stem} in 6-DOF, on 1 and on {workers} local processes")

@@ -49,7 +49,8 @@ def _terminate(signum, frame):
 
 def cmd_run(args) -> int:
     from harness.run import run_scenario
-    from harness.summary import render, write_json_atomic
+    from harness.files import write_json_atomic
+    from harness.summary import render
 
     scenario = load_scenario(args.scenario, args.set)
     started = time.monotonic()

@@ -21,7 +21,6 @@ Two further checks tie the loops to their use:
   relative to the response's peak, must stay within ``STEP_AGREEMENT``.
 """
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -33,7 +32,7 @@ from controllers.autopilot import G_MPS2, AutopilotGains, AutopilotState, autopi
 from harness.gain_design import dutch_roll
 from harness.loops import Margins, bandwidth_rad_s, closed_loop, controller_blocks, loop_transfer, margins, sampled_plant
 from harness.profiles import Profile
-from harness.scenario import Agent, Law
+from harness.scenario import Law, agent_default
 
 MIN_GAIN_MARGIN_DB = 6.0  # MIL-F-9490D's floor for loops below the first aeroelastic mode
 MIN_PHASE_MARGIN_DEG = 45.0  # idem
@@ -92,7 +91,7 @@ class LoopResult:
     @property
     def passed(self) -> bool:
         m = self.margins
-        return m.gain_margin_db >= MIN_GAIN_MARGIN_DB and m.lower_gain_margin_db <= -MIN_GAIN_MARGIN_DB and abs(m.phase_margin_deg) >= MIN_PHASE_MARGIN_DEG and m.phase_margin_deg > 0
+        return m.gain_margin_db >= MIN_GAIN_MARGIN_DB and m.lower_gain_margin_db <= -MIN_GAIN_MARGIN_DB and m.phase_margin_deg >= MIN_PHASE_MARGIN_DEG
 
 
 @dataclass(frozen=True, eq=False)
@@ -191,7 +190,7 @@ def law_demand(profile: Profile):
     """(K, 2 Vmax / Ra, pi Vmax / Ra) for the paper's defaults flown by this aircraft (harness.scaling)."""
     length, speed = profile.defaults.collision_radius_m, profile.envelope.cruise_mps
     law = Law()
-    v_max = {f.name: f.default for f in dataclasses.fields(Agent)}["v_max_mps"] * speed
+    v_max = agent_default("v_max_mps") * speed
     K = law.K_per_s * speed / length
     Ra = law.Ra_m * length
     return K, 2.0 * v_max / Ra, math.pi * v_max / Ra

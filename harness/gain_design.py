@@ -73,8 +73,6 @@ class ReducedModels:
 @dataclass(frozen=True)
 class DesignResult:
     gains: Gains
-    reduced: ReducedModels
-    dutch_roll_damping_open: float
     dutch_roll_damping_closed: float
     zeroed: tuple[str, ...]  # gains a formula made negative, set to 0
     notes: tuple[str, ...]
@@ -157,8 +155,6 @@ def design_gains(model: LinearModel, design: Design, pitch_max_deg: float) -> De
     )
     return DesignResult(
         gains=rounded(gains),
-        reduced=r,
-        dutch_roll_damping_open=dutch_roll(model, 0.0)[0],
         dutch_roll_damping_closed=dutch_roll(model, yaw_kr)[0],
         zeroed=tuple(zeroed),
         notes=tuple(notes),

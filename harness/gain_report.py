@@ -1,23 +1,16 @@
 """``harness gains`` output: a printed table, and ``report.md`` with Bode and step plots."""
 
-import math
-import os
 from pathlib import Path
 
+import control as ct
 import numpy as np
 
+from harness.files import save_figure, write_text_atomic
 from harness.gain_analysis import LAW_SEPARATION, MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, STEP_AGREEMENT, GainAnalysis
 from harness.gain_design import DesignResult
 from harness.loops import frequency_grid
 from harness.profiles import Gains
-
-
-def _num(x, fmt=".2f"):
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "-"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return format(x, fmt)
+from harness.tables import cell, text_table
 
 
 def _ok(flag: bool) -> str:
@@ -31,9 +24,9 @@ def loop_rows(analysis: GainAnalysis):
         for lp in p.loops:
             m = lp.margins
             rows.append((
-                _num(p.point.speed_mps, "g"), lp.loop, lp.broken_at, _num(m.gain_margin_db, ".1f"), _num(m.lower_gain_margin_db, ".1f"),
-                _num(m.phase_margin_deg, ".1f"), _num(m.crossover_rad_s, ".3f"), _num(lp.bandwidth_rad_s, ".3f"),
-                _num(lp.rise_s), _num(lp.settling_s), _num(lp.overshoot_pct, ".1f"), _ok(lp.passed),
+                cell(p.point.speed_mps, "g"), lp.loop, lp.broken_at, cell(m.gain_margin_db, ".1f"), cell(m.lower_gain_margin_db, ".1f"),
+                cell(m.phase_margin_deg, ".1f"), cell(m.crossover_rad_s, ".3f"), cell(lp.bandwidth_rad_s, ".3f"),
+                cell(lp.rise_s, ".2f"), cell(lp.settling_s, ".2f"), cell(lp.overshoot_pct, ".1f"), _ok(lp.passed),
             ))
     return header, rows
 
@@ -44,9 +37,9 @@ def check_rows(analysis: GainAnalysis):
     for p in analysis.points:
         errs = {s.name: s.error for s in p.steps}
         rows.append((
-            _num(p.point.speed_mps, "g"), _num(p.max_pole_magnitude, ".5f"), _num(p.dutch_roll_damping, ".3f"),
-            _num(p.law.law_bandwidth_rad_s, ".3f"), _num(p.law.turn_bandwidth_rad_s, ".3f"), _num(p.law.ratio, ".2f"),
-            _num(100 * errs["turn rate"], ".1f"), _num(100 * errs["airspeed"], ".1f"), _num(100 * errs["altitude"], ".1f"), _ok(p.passed),
+            cell(p.point.speed_mps, "g"), cell(p.max_pole_magnitude, ".5f"), cell(p.dutch_roll_damping, ".3f"),
+            cell(p.law.law_bandwidth_rad_s, ".3f"), cell(p.law.turn_bandwidth_rad_s, ".3f"), cell(p.law.ratio, ".2f"),
+            cell(100 * errs["turn rate"], ".1f"), cell(100 * errs["airspeed"], ".1f"), cell(100 * errs["altitude"], ".1f"), _ok(p.passed),
         ))
     return header, rows
 
@@ -58,10 +51,8 @@ def gains_rows(shipped: Gains, designed: Gains | None):
     return header, rows
 
 
-def text_table(header, rows) -> str:
-    widths = [max(len(str(c)) for c in col) for col in zip(header, *rows)]
-    line = lambda cells: "  ".join(str(c).rjust(w) for c, w in zip(cells, widths))  # noqa: E731
-    return "\n".join([line(header)] + [line(r) for r in rows])
+def _text(header, rows) -> str:
+    return "\n".join(text_table(header, rows))
 
 
 def md_table(header, rows) -> str:
@@ -73,8 +64,8 @@ def md_table(header, rows) -> str:
 def render(analysis: GainAnalysis, design: DesignResult | None) -> str:
     a = analysis
     lines = [f"gains of {a.profile.name}: {'PASS' if a.passed else 'FAIL'}", ""]
-    lines.append(text_table(*gains_rows(a.profile.gains, design.gains if design else None)))
-    lines += ["", text_table(*loop_rows(a)), "", text_table(*check_rows(a))]
+    lines.append(_text(*gains_rows(a.profile.gains, design.gains if design else None)))
+    lines += ["", _text(*loop_rows(a)), "", _text(*check_rows(a))]
     cruise = a.points[len(a.points) // 2].law
     lines += [
         "",
@@ -85,12 +76,6 @@ def render(analysis: GainAnalysis, design: DesignResult | None) -> str:
     if not a.passed:
         lines += ["", "failing:"] + [f"  {f}" for f in a.failures()]
     return "\n".join(lines)
-
-
-def _save(fig, path: Path):
-    tmp = path.with_name(path.name + ".partial")
-    fig.savefig(tmp, dpi=110, format="png")
-    os.replace(tmp, path)
 
 
 def write_report(analysis: GainAnalysis, design: DesignResult | None, out_dir: Path) -> Path:
@@ -120,7 +105,7 @@ def write_report(analysis: GainAnalysis, design: DesignResult | None, out_dir: P
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(f"{a.profile.name}: return ratios, loop broken at each signal, all others closed")
     fig.tight_layout()
-    _save(fig, out_dir / "bode.png")
+    save_figure(fig, out_dir / "bode.png")
     plt.close(fig)
 
     closed = [name for name in loops if next(x for x in a.points[0].loops if x.loop == name).T is not None]
@@ -129,15 +114,13 @@ def write_report(analysis: GainAnalysis, design: DesignResult | None, out_dir: P
         for p in a.points:
             lp = next(x for x in p.loops if x.loop == name)
             t = np.arange(0.0, 40.0, lp.T.dt)
-            import control as ct
-
             r = ct.step_response(lp.T, t)
             axes[j].plot(r.time, np.asarray(r.outputs).ravel(), label=f"{p.point.speed_mps:g} m/s")
         axes[j].set_title(f"{name}: unit step")
         axes[j].set_xlabel("s")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    _save(fig, out_dir / "steps.png")
+    save_figure(fig, out_dir / "steps.png")
     plt.close(fig)
 
     steps = [s.name for s in a.points[0].steps]
@@ -150,7 +133,7 @@ def write_report(analysis: GainAnalysis, design: DesignResult | None, out_dir: P
             ax.set_title(f"{p.point.speed_mps:g} m/s, {s.name} step {s.size:.3g}: {100 * s.error:.1f} %", fontsize=9)
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
-    _save(fig, out_dir / "linear_vs_jsbsim.png")
+    save_figure(fig, out_dir / "linear_vs_jsbsim.png")
     plt.close(fig)
 
     cruise = a.points[len(a.points) // 2]
@@ -196,7 +179,5 @@ def write_report(analysis: GainAnalysis, design: DesignResult | None, out_dir: P
     if not a.passed:
         md += ["", "## Failing", ""] + [f"- {f}" for f in a.failures()]
     path = out_dir / "report.md"
-    tmp = path.with_name("report.md.partial")
-    tmp.write_text("\n".join(md) + "\n")
-    os.replace(tmp, path)
+    write_text_atomic(path, "\n".join(md) + "\n")
     return path

@@ -86,7 +86,7 @@ def controller_blocks(model: LinearModel, gains: AutopilotGains, dt_s: float) ->
 
     def altitude(x, u):
         ref, h = u
-        meas = _meas(t, altitude_m=t["altitude_m"] + h)
+        meas = _meas(t, altitude_m=h)
         pitch_dev, alt_i = pitch_from_altitude(t["altitude_m"] + ref, meas, state(altitude_integral=x[0]), gains, dt_s)
         return alt_i[None], pitch_dev[None]
 
@@ -101,23 +101,20 @@ def controller_blocks(model: LinearModel, gains: AutopilotGains, dt_s: float) ->
         q, r, bank, pitch = u
         return np.zeros((0, u.shape[1])), -heading_rate(q, r, bank, pitch)[None]
 
-    at = {k: t[k] for k in MEASURED}
-    blocks = {}
+    # (function, state size, inputs, outputs); commands are deviations from the
+    # trim, measurements absolute values: each block is linearized at the trim
     specs = {
-        "turn": (turn, [0.0], [0.0, at["bank_rad"], at["pitch_rad"], at["q_rad_s"], at["r_rad_s"], at["airspeed_mps"]],
-                 ["u_cmd", "bank_rad", "pitch_rad", "q_rad_s", "r_rad_s", "airspeed_mps"], ["bank_cmd"]),
-        "altitude": (altitude, [0.0], [0.0, 0.0], ["altitude_ref_m", "altitude_m"], ["pitch_cmd"]),
-        "surfaces": (surfaces, [0.0, 0.0], [0.0, 0.0, 0.0, at["bank_rad"], at["pitch_rad"], at["airspeed_mps"], at["p_rad_s"], at["q_rad_s"], at["r_rad_s"]],
-                     ["bank_cmd", "pitch_cmd", "v_cmd", "bank_rad", "pitch_rad", "airspeed_mps", "p_rad_s", "q_rad_s", "r_rad_s"],
+        "turn": (turn, 1, ["u_cmd", "bank_rad", "pitch_rad", "q_rad_s", "r_rad_s", "airspeed_mps"], ["bank_cmd"]),
+        "altitude": (altitude, 1, ["altitude_ref_m", "altitude_m"], ["pitch_cmd"]),
+        "surfaces": (surfaces, 2, ["bank_cmd", "pitch_cmd", "v_cmd", "bank_rad", "pitch_rad", "airspeed_mps", "p_rad_s", "q_rad_s", "r_rad_s"],
                      ["aileron", "elevator", "rudder", "throttle"]),
-        "turn_rate": (turn_rate, [], [at["q_rad_s"], at["r_rad_s"], at["bank_rad"], at["pitch_rad"]], ["q_rad_s", "r_rad_s", "bank_rad", "pitch_rad"], ["turn_rate_rad_s"]),
+        "turn_rate": (turn_rate, 0, ["q_rad_s", "r_rad_s", "bank_rad", "pitch_rad"], ["turn_rate_rad_s"]),
     }
-    for name, (fn, x0, u0, inputs, outputs) in specs.items():
-        A, B, C, D = jacobian_block(fn, x0, u0)
-        # the operating point is the trim: the block sees deviations; its own
-        # measured inputs are absolute values, offset by the trim above
-        blocks[name] = (A, B, C, D, inputs, outputs)
-    return ControllerBlocks(**{k: _ss(*v, dt_s, name=k) for k, v in blocks.items()})
+    blocks = {}
+    for name, (fn, nx, inputs, outputs) in specs.items():
+        u0 = [t[i] if i in MEASURED else 0.0 for i in inputs]
+        blocks[name] = _ss(*jacobian_block(fn, np.zeros(nx), u0), inputs, outputs, dt_s, name=name)
+    return ControllerBlocks(**blocks)
 
 
 def _ss(A, B, C, D, inputs, outputs, dt_s, name):

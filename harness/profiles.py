@@ -7,7 +7,6 @@ gains. The turn-rate limit is derived, never stored: ``g tan(phi_max) / V``.
 """
 
 import math
-import os
 import tomllib
 from dataclasses import dataclass, fields
 from functools import cache
@@ -16,6 +15,7 @@ from pathlib import Path
 from aircraft.jsbsim_fleet import JSBSimModel
 from controllers.autopilot import G_MPS2
 from controllers.autopilot import AutopilotGains
+from harness.files import write_text_atomic
 from harness.schema import ABSENT, ConfigError, Problem, build, setting
 
 AIRCRAFT_DIR = Path(__file__).resolve().parent.parent / "aircraft"
@@ -174,8 +174,6 @@ def write_gains(path: Path, gains: Gains, comment: str) -> None:
     written = _build_profile(tomllib.loads(text), path)
     if written.gains != gains:
         raise ConfigError(str(path), [Problem("gains", written.gains, f"{gains} after writing")])
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    write_text_atomic(path, text)
     load_profile.cache_clear()
 

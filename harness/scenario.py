@@ -82,6 +82,11 @@ class Agent:
             yield "aircraft", self.aircraft, "one of " + ", ".join(f'"{k}"' for k in known)
 
 
+def agent_default(name: str):
+    """An agent setting's default, as declared above."""
+    return next(f.default for f in fields(Agent) if f.name == name)
+
+
 ENVELOPE_KEYS = ("radius_m", "v_min_mps", "v_max_mps", "turn_rate_limit_dps", "aircraft")
 
 
@@ -323,8 +328,7 @@ def expand_encounter(raw: dict, problems: list[Problem]) -> None:
     encounter = build(Encounter, table, "encounter", problems)
     seed = raw.get("seed", 0)
     defaults = raw.get("agent_defaults", {}) if isinstance(raw.get("agent_defaults", {}), dict) else {}
-    envelope = {f.name: f.default for f in fields(Agent)}
-    numbers = {k: defaults.get(k, envelope[k]) for k in ("radius_m", "v_min_mps", "v_max_mps")}
+    numbers = {k: defaults.get(k, agent_default(k)) for k in ("radius_m", "v_min_mps", "v_max_mps")}
     if encounter is None or not isinstance(seed, int) or not all(isinstance(v, (int, float)) for v in numbers.values()):
         return  # reported above, or by the scenario's own checks
     raw["agents"] = generate_agents(encounter, seed, problems=problems, **numbers)
@@ -346,7 +350,6 @@ def scenario_from_table(raw: dict, source: str = "<table>", overrides=()) -> Sce
 def load_scenario(path, overrides=()) -> Scenario:
     """Read, override and validate a scenario file; raise ConfigError listing every problem."""
     source = str(path)
-    problems: list[Problem] = []
     try:
         with open(path, "rb") as fh:
             if Path(path).suffix == ".json":  # a summary.json carries its resolved scenario

@@ -1,15 +1,12 @@
 """The run summary: one JSON document per run, and its table on the console."""
 
-import json
 import math
-import os
-import tempfile
-from pathlib import Path
 
 from harness.expect import evaluate
 from harness.scenario import Scenario
 from harness.schema import to_table
 from harness.simulation import INTEGRATOR
+from harness.tables import text_table
 
 SCHEMA = "deconfliction-harness/summary/1"
 
@@ -79,20 +76,6 @@ def build_summary(scenario: Scenario, source: str, mode: str, overrides, result,
     return summary
 
 
-def write_json_atomic(path: Path, document: dict) -> None:
-    """Write next to the target, then rename: a reader never sees half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(document, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
 def _fmt(value, digits=3) -> str:
     if value is None:
         return "-"
@@ -101,12 +84,6 @@ def _fmt(value, digits=3) -> str:
     if isinstance(value, float):
         return "inf" if math.isinf(value) else f"{value:.{digits}f}"
     return str(value)
-
-
-def _table(headers, rows) -> list[str]:
-    widths = [max(len(h), *(len(r[c]) for r in rows)) if rows else len(h) for c, h in enumerate(headers)]
-    line = lambda cells: "  ".join(c.rjust(w) if n else c.ljust(w) for n, (c, w) in enumerate(zip(cells, widths)))  # noqa: E731
-    return [line(headers), line(["-" * w for w in widths]), *(line(r) for r in rows)]
 
 
 def render(summary: dict, max_pairs: int = 10) -> str:
@@ -124,7 +101,7 @@ def render(summary: dict, max_pairs: int = 10) -> str:
     pairs = summary["pairs"][:max_pairs]
     title = "closest pairs" + (f" ({max_pairs} of {len(summary['pairs'])})" if len(summary["pairs"]) > max_pairs else "")
     out.append(title)
-    out += _table(
+    out += text_table(
         ["pair", "min dist m", "margin m", "t_CPA s", "intrusions"],
         [
             [" - ".join(p["pair"]), _fmt(p["min_distance_m"]), _fmt(p["min_margin_m"]), _fmt(p["time_of_closest_approach_s"], 2), str(len(p["intrusions"]))]
@@ -132,7 +109,7 @@ def render(summary: dict, max_pairs: int = 10) -> str:
         ],
     )
     out.append("")
-    out += _table(
+    out += text_table(
         ["agent", "arrived s", "path/route", "max |u| deg/s", "limited s", "blocked s"],
         [
             [

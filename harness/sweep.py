@@ -20,7 +20,6 @@ same function and the same results.
 import hashlib
 import itertools
 import json
-import os
 import re
 import tomllib
 import uuid
@@ -29,11 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.files import write_json_atomic
 from harness.run import run_scenario
 from harness.scenario import NAME_PATTERN, load_scenario
 from harness.schema import ABSENT, ConfigError, Problem
+from harness.simulation import MODES
 
-MODES = ("unicycle", "6dof", "twin")
 TOP_KEYS = ("name", "description", "base", "mode", "seed", "seeds", "set", "grid", "random")
 
 
@@ -54,7 +54,6 @@ class RunSpec:
 class Campaign:
     name: str
     description: str
-    source: Path
     base: Path
     mode: str
     seed: int
@@ -148,7 +147,7 @@ def load_campaign(path) -> Campaign:
     if problems:
         raise ConfigError(source, problems)
     digest = hashlib.sha256(base.read_bytes()).hexdigest()[:16]
-    campaign = Campaign(name, description, path, base, mode, seed, seeds, tuple(fixed), keys, design, points, digest)
+    campaign = Campaign(name, description, base, mode, seed, seeds, tuple(fixed), keys, design, points, digest)
     _check_first_run(campaign, source)
     return campaign
 
@@ -299,12 +298,6 @@ class DaskExecutor:
             self.client.close()
 
 
-def _write_json(path: Path, doc: dict):
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(json.dumps(doc, indent=1, sort_keys=True))
-    os.replace(tmp, path)
-
-
 def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None) -> tuple[list[dict], int]:
     """Every run of the campaign, resuming from what ``out_dir`` holds; returns (rows by index, runs done now)."""
     runs_dir = out_dir / "runs"
@@ -331,7 +324,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None) -> 
     failed = sum(r["status"] != "completed" for r in rows.values())
     for spec, result in executor.run(todo):
         doc = _row(campaign, spec, result)
-        _write_json(runs_dir / f"{spec.index:06d}.json", doc)
+        write_json_atomic(runs_dir / f"{spec.index:06d}.json", doc)
         rows[spec.index] = doc
         failed += doc["status"] != "completed"
         if progress:

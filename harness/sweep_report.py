@@ -3,13 +3,14 @@
 import csv
 import io
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from harness.campaign_stats import CONFIDENCE
+from harness.files import save_figure, write_text_atomic
 from harness.sweep import Campaign
+from harness.tables import cell, text_table
 
 RESULT_COLUMNS = (
     "status", "min_margin_m", "min_separation_m", "intrusions", "all_arrived", "arrived_fraction", "max_blocked_s",
@@ -19,12 +20,6 @@ AGGREGATE_COLUMNS = (
     "runs", "completed", "failed", "errors", "runs_with_intrusion", "intrusion_rate", "intrusion_rate_upper_95",
     "margin_min_m", "margin_p05_m", "margin_p50_m", "arrival_rate", "blocked_mean_s", "blocked_max_s", "route_efficiency_mean",
 )
-
-
-def _atomic_text(path: Path, text: str):
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def _csv(rows, columns) -> str:
@@ -38,16 +33,8 @@ def _csv(rows, columns) -> str:
 
 def write_tables(campaign: Campaign, rows, points, out_dir: Path):
     keys = list(campaign.keys)
-    _atomic_text(out_dir / "results.csv", _csv(rows, ["index", "point", "replicate", "seed", *keys, *RESULT_COLUMNS]))
-    _atomic_text(out_dir / "aggregate.csv", _csv(points, ["point", *keys, *AGGREGATE_COLUMNS]))
-
-
-def _fmt(v, spec=".3g"):
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "-"
-    if isinstance(v, float):
-        return format(v, spec)
-    return str(v)
+    write_text_atomic(out_dir / "results.csv", _csv(rows, ["index", "point", "replicate", "seed", *keys, *RESULT_COLUMNS]))
+    write_text_atomic(out_dir / "aggregate.csv", _csv(points, ["point", *keys, *AGGREGATE_COLUMNS]))
 
 
 def table(campaign: Campaign, points) -> str:
@@ -55,12 +42,11 @@ def table(campaign: Campaign, points) -> str:
     body = []
     for p in points:
         body.append([
-            *(_fmt(p[k]) for k in campaign.keys), str(p["runs"]), str(p["completed"]), str(p["runs_with_intrusion"]),
-            _fmt(p["intrusion_rate_upper_95"], ".3f"), _fmt(p["margin_min_m"]), _fmt(p["margin_p05_m"]), _fmt(p["margin_p50_m"]),
-            _fmt(p["arrival_rate"], ".0%") if not math.isnan(p["arrival_rate"]) else "-", _fmt(p["blocked_max_s"], ".1f"), _fmt(p["route_efficiency_mean"], ".3f"),
+            *(cell(p[k]) for k in campaign.keys), str(p["runs"]), str(p["completed"]), str(p["runs_with_intrusion"]),
+            cell(p["intrusion_rate_upper_95"], ".3f"), cell(p["margin_min_m"]), cell(p["margin_p05_m"]), cell(p["margin_p50_m"]),
+            cell(p["arrival_rate"], ".0%"), cell(p["blocked_max_s"], ".1f"), cell(p["route_efficiency_mean"], ".3f"),
         ])
-    widths = [max(len(c) for c in col) for col in zip(header, *body)]
-    return "\n".join("  ".join(c.rjust(w) for c, w in zip(line, widths)) for line in [header, *body])
+    return "\n".join(text_table(header, body))
 
 
 def _numeric(values) -> bool:
@@ -98,8 +84,7 @@ def write_plots(campaign: Campaign, rows, points, out_dir: Path) -> list[str]:
         ax.legend(fontsize=7)
         fig.tight_layout()
         name = f"margin_vs_{key.replace('.', '_').replace('[', '_').replace(']', '')}.png"
-        fig.savefig(out_dir / (name + ".partial"), format="png", dpi=110)
-        os.replace(out_dir / (name + ".partial"), out_dir / name)
+        save_figure(fig, out_dir / name)
         plt.close(fig)
         written.append(name)
     if campaign.design == "grid" and len(campaign.keys) == 2:
@@ -121,7 +106,7 @@ def write_plots(campaign: Campaign, rows, points, out_dir: Path) -> list[str]:
         norm = matplotlib.colors.TwoSlopeNorm(vmin=-span, vcenter=0.0, vmax=span)
         im = ax.imshow(grid, origin="lower", cmap="RdYlGn", norm=norm, aspect="auto")
         for (yi, xi), v in np.ndenumerate(grid):
-            ax.text(xi, yi, f"{_fmt(v)}\n{_fmt(rate[yi, xi] * 100, '.0f')}%", ha="center", va="center", fontsize=7)
+            ax.text(xi, yi, f"{cell(v)}\n{cell(rate[yi, xi] * 100, '.0f')}%", ha="center", va="center", fontsize=7)
         ax.set_xticks(range(len(xs)), [str(x) for x in xs])
         ax.set_yticks(range(len(ys)), [str(y) for y in ys])
         ax.set_xlabel(kx)
@@ -129,8 +114,7 @@ def write_plots(campaign: Campaign, rows, points, out_dir: Path) -> list[str]:
         fig.colorbar(im, label="median min margin m")
         ax.set_title(f"{campaign.name}:\nmedian margin (intrusion rate)", fontsize=10)
         fig.tight_layout()
-        fig.savefig(out_dir / "heatmap.png.partial", format="png", dpi=110)
-        os.replace(out_dir / "heatmap.png.partial", out_dir / "heatmap.png")
+        save_figure(fig, out_dir / "heatmap.png")
         plt.close(fig)
         written.append("heatmap.png")
     return written
@@ -154,4 +138,4 @@ def write_report(campaign: Campaign, rows, points, out_dir: Path, plots: list[st
     md += [f"![{p}]({p})" for p in plots]
     if errors:
         md += ["", "## Runs that did not complete", ""] + [f"- run {r['index']} ({r['status']}): {r['error']}  \n  `{r['command']}`" for r in errors[:50]]
-    _atomic_text(out_dir / "report.md", "\n".join(md) + "\n")
+    write_text_atomic(out_dir / "report.md", "\n".join(md) + "\n")

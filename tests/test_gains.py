@@ -50,10 +50,13 @@ def test_linear_model_is_in_si_units_and_splits_cleanly(name):
     point = design_points(profile)[1]
     model = linearize(profile.jsbsim_model(), point)
     i = model.states.index
-    # h' = V sin(theta - alpha): d h' / d theta is the airspeed in m/s (feet would give 3.28 V)
+    # h' = V sin(theta - alpha): d h' / d theta is V cos(0) = V in m/s (feet would give 3.28 V);
+    # 1 % covers JSBSim's finite-difference linearization, far from the factor 3.28 it guards
     assert model.A[i("altitude_m"), i("pitch_rad")] == pytest.approx(point.speed_mps, rel=0.01)
     assert model.trim["airspeed_mps"] == pytest.approx(point.speed_mps, rel=1e-3)
-    assert model.coupling() < 0.05  # wings-level: the two parts hardly touch
+    # wings-level, the two parts hardly touch: the c172p's propeller couples them most (4 % of
+    # the largest entry of A); an axis mix-up or a banked trim gives entries of order 1
+    assert model.coupling() < 0.05
     lon, lat = model.longitudinal(), model.lateral()
     assert set(lon.input_labels) == {"throttle", "elevator"} and set(lat.input_labels) == {"aileron", "rudder"}
     assert 0.2 < model.thrust_lag_s < 5.0  # a propeller spins up in about a second

@@ -20,7 +20,7 @@ from harness.cli import main
 from harness.scenario import fleet_of, load_scenario, scenario_from_table
 from harness.schema import ConfigError
 from harness.simulation import simulate
-from harness.sweep import DaskExecutor, LocalExecutor, load_campaign, run_campaign
+from harness.sweep import LocalExecutor, load_campaign
 
 CROSSING = SCENARIOS / "encounters" / "crossing.toml"
 
