@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aircraft import jsbsim_autopilot
 from aircraft.geodesy import FT_M, LocalFrame, geodetic_above, north_convergence_rad
 from controllers.autopilot import heading_rate
 
@@ -26,8 +27,10 @@ import jsbsim  # noqa: E402
 
 KT_MPS = 1852.0 / 3600.0
 
-# Properties read every sample and written every autopilot step. Checked once
-# at start: a typo'd name would otherwise read 0.0 or create a new property.
+# READ: the state, at every law step; WRITE: the controls, written directly
+# only while the autopilot is disengaged (identification); TRIM: read after
+# the trim. Checked once at start: a typo'd name would otherwise read 0.0 or
+# create a new property.
 READ = (
     "position/ecef-x-ft",
     "position/ecef-y-ft",
@@ -46,16 +49,8 @@ READ = (
     "velocities/r-rad_sec",
     "accelerations/Nz",
 )
-INNER = (
-    "position/h-sl-ft",
-    "attitude/phi-rad",
-    "attitude/theta-rad",
-    "velocities/vt-fps",
-    "velocities/p-rad_sec",
-    "velocities/q-rad_sec",
-    "velocities/r-rad_sec",
-)
 WRITE = ("fcs/aileron-cmd-norm", "fcs/elevator-cmd-norm", "fcs/rudder-cmd-norm", "fcs/throttle-cmd-norm")
+AUTOPILOT_READ = (jsbsim_autopilot.LIMITED_STEPS,)
 TRIM = ("fcs/throttle-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm", "fcs/elevator-cmd-norm", "attitude/theta-rad")
 
 
@@ -141,10 +136,16 @@ def _new_fdm(model: JSBSimModel, dt_s: float):
 
 
 class JSBSimFleet:
-    """N trimmed aircraft in one ENU frame; arrays in, arrays out."""
+    """N trimmed aircraft in one ENU frame; arrays in, arrays out.
 
-    def __init__(self, ids, models, frame: LocalFrame, start_en_m, altitude_m, heading_enu_rad, speed_mps, dt_s: float, seeds):
+    With ``autopilot`` (the default) every model carries the inner loops of
+    ``controllers/autopilot_system.xml``, disengaged until
+    :meth:`engage_autopilot`; after that the fleet takes the law's (u, v) by
+    :meth:`command`, and :meth:`step` flies autopilots and FDMs together."""
+
+    def __init__(self, ids, models, frame: LocalFrame, start_en_m, altitude_m, heading_enu_rad, speed_mps, dt_s: float, seeds, autopilot: bool = True):
         self.ids = tuple(ids)
+        self.autopilot = autopilot
         self.frame = frame
         self.dt_s = dt_s
         start_en_m = np.asarray(start_en_m, dtype=float)
@@ -155,11 +156,11 @@ class JSBSimFleet:
         trims = []
         for k, agent in enumerate(self.ids):
             try:
-                fdm = _new_fdm(models[k], dt_s)
+                fdm = _new_fdm(jsbsim_autopilot.with_autopilot(models[k]) if autopilot else models[k], dt_s)
             except ValueError as exc:
                 raise SetupError(agent, str(exc)) from None
             pm = fdm.get_property_manager()
-            missing = [p for p in READ + WRITE + TRIM if not pm.hasNode(p)]
+            missing = [p for p in READ + WRITE + TRIM + (AUTOPILOT_READ if autopilot else ()) if not pm.hasNode(p)]
             if missing:
                 raise SetupError(agent, f"model {models[k].name} lacks properties {', '.join(missing)}")
             fdm["ic/lat-geod-deg"] = float(lat[k])
@@ -184,10 +185,11 @@ class JSBSimFleet:
         trims = np.array(trims)
         self.trim = Trim(*(trims[:, c].copy() for c in range(trims.shape[1])))
         managers = [f.get_property_manager() for f in self.fdms]
-        # flat lists of bound methods: one comprehension reads the whole fleet
-        self._getters = [pm.get_node(p).get_double_value for pm in managers for p in READ]
-        self._inner_getters = [tuple(pm.get_node(p).get_double_value for p in INNER) for pm in managers]  # per aircraft
+        self._columns = READ + (AUTOPILOT_READ if autopilot else ())
+        # bound methods, per aircraft: a comprehension reads the whole fleet
+        self._getters_of = [tuple(pm.get_node(p).get_double_value for p in self._columns) for pm in managers]
         self._setters = [tuple(pm.get_node(p).set_double_value for p in WRITE) for pm in managers]  # per aircraft
+        self._command_setters = []  # per aircraft, once engaged
         self._runs = [f.run for f in self.fdms]
         self.raw = None
         self.read()
@@ -210,8 +212,27 @@ class JSBSimFleet:
                 fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = (15.0, 30.0, 45.0)[min(2, (turbulence_severity - 1) // 2)] * KT_MPS / FT_M
 
     def read(self):
-        """Read every aircraft's state into ``self.raw`` (N, len(READ)) and derived SI arrays."""
-        raw = np.array([g() for g in self._getters]).reshape(len(self.fdms), len(READ))
+        """Read every aircraft's state into ``self.raw`` (N, columns) and derived SI arrays."""
+        return self._state(np.array([g() for getters in self._getters_of for g in getters]).reshape(len(self.fdms), len(self._columns)))
+
+    def fly(self, u_rad_s, v_mps, n_ticks: int):
+        """Command each aircraft's autopilot, run it ``n_ticks`` and read its state, aircraft
+        by aircraft: the same numbers as :meth:`command`, :meth:`step`, :meth:`read`, with
+        each instance's memory touched once per call instead of three times."""
+        self._require_engaged()
+        raw = []
+        ticks = range(n_ticks)
+        for (set_u, set_v), run, getters, u, v in zip(
+            self._command_setters, self._runs, self._getters_of, np.asarray(u_rad_s, dtype=float).tolist(), np.asarray(v_mps, dtype=float).tolist()
+        ):
+            set_u(u)
+            set_v(v)
+            for _ in ticks:
+                run()
+            raw += [g() for g in getters]
+        return self._state(np.array(raw).reshape(len(self.fdms), len(self._columns)))
+
+    def _state(self, raw):
         self.raw = raw
         ecef = raw[:, 0:3] * FT_M
         enu = self.frame.ecef_to_enu(ecef)
@@ -234,24 +255,35 @@ class JSBSimFleet:
             r_rad_s=r,
             turn_rate_rad_s=-heading_rate(q, r, phi, theta),  # paper frame: u = -psi'
             load_factor=raw[:, 15],
+            bank_limited_steps=raw[:, 16].astype(np.int64) if self.autopilot else None,
         )
 
-    def read_inner(self):
-        """Only what the inner loops need, between law steps."""
-        values = [g() for row in self._inner_getters for g in row]
-        return self._inner_state(np.array(values).reshape(len(self.fdms), len(INNER)))
+    def engage_autopilot(self, gains, altitude_ref_m, frames_per_step: int):
+        """Hand the controls to the autopilots: ``gains`` (AutopilotGains, scalars or
+        per-aircraft arrays) at one step every ``frames_per_step`` FDM steps, holding
+        ``altitude_ref_m``."""
+        if not self.autopilot:
+            raise RuntimeError("this fleet was built without the autopilot system")
+        altitude_ref_m = np.broadcast_to(np.asarray(altitude_ref_m, dtype=float), (len(self.fdms),))
+        for k, fdm in enumerate(self.fdms):
+            jsbsim_autopilot.engage(fdm, gains, self.trim, k, len(self.fdms), altitude_ref_m[k], frames_per_step, self.dt_s)
+        managers = [f.get_property_manager() for f in self.fdms]
+        self._command_setters = [tuple(pm.get_node(p).set_double_value for p in jsbsim_autopilot.COMMAND) for pm in managers]
 
-    @staticmethod
-    def _inner_state(raw):
-        return InnerState(
-            altitude_m=raw[:, 0] * FT_M,
-            bank_rad=raw[:, 1],
-            pitch_rad=raw[:, 2],
-            airspeed_mps=raw[:, 3] * FT_M,
-            p_rad_s=raw[:, 4],
-            q_rad_s=raw[:, 5],
-            r_rad_s=raw[:, 6],
-        )
+    def _require_engaged(self):
+        if not self._command_setters:
+            raise RuntimeError("the autopilots take commands only once engaged (engage_autopilot)")
+
+    def set_altitude_ref(self, altitude_ref_m):
+        for fdm, h in zip(self.fdms, np.broadcast_to(np.asarray(altitude_ref_m, dtype=float), (len(self.fdms),)).tolist()):
+            fdm[jsbsim_autopilot.ALTITUDE_REF] = h
+
+    def command(self, u_rad_s, v_mps):
+        """The law's turn rate (paper frame) and airspeed, held by the autopilots until the next call."""
+        self._require_engaged()
+        for (set_u, set_v), u, v in zip(self._command_setters, np.asarray(u_rad_s, dtype=float).tolist(), np.asarray(v_mps, dtype=float).tolist()):
+            set_u(u)
+            set_v(v)
 
     def write(self, aileron, elevator, rudder, throttle):
         values = np.stack((aileron, elevator, rudder, throttle), axis=1).tolist()
@@ -270,33 +302,6 @@ class JSBSimFleet:
             for _ in range(n_ticks):
                 run()
 
-    def fly(self, aileron, elevator, rudder, throttle, n_ticks: int):
-        """Write each aircraft's commands, run it ``n_ticks``, read its inner-loop state.
-
-        One pass over the fleet, aircraft by aircraft (see :meth:`step`).
-        """
-        values = np.stack((aileron, elevator, rudder, throttle), axis=1).tolist()
-        out = []
-        for setters, run, getters, row in zip(self._setters, self._runs, self._inner_getters, values):
-            for setter, value in zip(setters, row):
-                setter(value)
-            for _ in range(n_ticks):
-                run()
-            out += [g() for g in getters]
-        return self._inner_state(np.array(out).reshape(len(self._runs), len(INNER)))
-
-
-@dataclass(frozen=True, eq=False)
-class InnerState:
-    altitude_m: np.ndarray
-    bank_rad: np.ndarray
-    pitch_rad: np.ndarray
-    airspeed_mps: np.ndarray
-    p_rad_s: np.ndarray
-    q_rad_s: np.ndarray
-    r_rad_s: np.ndarray
-
-
 @dataclass(frozen=True, eq=False)
 class FleetState:
     position_enu_m: np.ndarray  # (N, 3)
@@ -312,3 +317,4 @@ class FleetState:
     r_rad_s: np.ndarray
     turn_rate_rad_s: np.ndarray
     load_factor: np.ndarray
+    bank_limited_steps: np.ndarray | None = None  # autopilot steps so far on which a bank limit cut the demand

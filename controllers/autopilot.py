@@ -64,10 +64,19 @@ class AutopilotState:
     altitude_integral: np.ndarray
     airspeed_integral: np.ndarray
 
-    @staticmethod
-    def initial(n: int, bank_rad=0.0):
-        z = np.zeros(n)
-        return AutopilotState(np.broadcast_to(bank_rad, (n,)).astype(float), z, z.copy(), z.copy(), z.copy())
+
+
+@dataclass(frozen=True, eq=False)
+class Measurements:
+    """What the inner loops measure, per aircraft (any object with these fields will do)."""
+
+    altitude_m: np.ndarray
+    bank_rad: np.ndarray
+    pitch_rad: np.ndarray
+    airspeed_mps: np.ndarray  # true airspeed
+    p_rad_s: np.ndarray
+    q_rad_s: np.ndarray
+    r_rad_s: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,7 +148,7 @@ def surfaces_from(bank_c, pitch_dev, v_cmd, meas, V, state: AutopilotState, gain
 
 
 def autopilot_step(state: AutopilotState, gains: AutopilotGains, trim, u_cmd, v_cmd, altitude_ref_m, meas, dt_s):
-    """One autopilot step; ``meas`` has bank, pitch, p, q, r, airspeed, altitude arrays."""
+    """One autopilot step on ``meas`` (:class:`Measurements`)."""
     V = np.maximum(meas.airspeed_mps, 1.0)  # guards the divisions; a stalled aircraft is caught elsewhere
     bank_c, turn_i, bank_limited = bank_from_turn_rate(u_cmd, meas, V, state, gains, dt_s)
     pitch_dev, alt_i = pitch_from_altitude(altitude_ref_m, meas, state, gains, dt_s)

@@ -2,13 +2,15 @@
 
 Bare JSBSim stepping and the full harness are timed side by side in one
 process, on the same aircraft, trimmed the same way, for the same ticks:
-bare steps every FDM with its trim inputs held; the harness flies the law,
-the autopilots and the metrics. Setup (model load, trim) is excluded from
-both. Each figure is the best of ``repeats`` runs, alternating the two so
-that machine noise hits both alike.
+bare steps the models as JSBSim ships them (no autopilot system) with their
+trim inputs held; the harness flies the law, the autopilots and the metrics.
+Setup (model load, trim) is excluded from all. Each figure is the best of
+``repeats`` runs, alternating them so that machine noise hits all alike.
 """
 
 import time
+
+import numpy as np
 
 from harness.encounters import random_airspace
 from harness.scaling import cruise_altitude_m, physical_scenario
@@ -28,14 +30,35 @@ def bench_scenario(n_aircraft: int, aircraft: str, duration_s: float, seed: int 
     return type(physical)(**{**physical.__dict__, "simulation": sim})
 
 
+def _seeds(scenario):
+    return range(1, len(scenario.agents) + 1)
+
+
 def bare_seconds(scenario) -> float:
     """The same FDMs stepped on the harness's schedule (aircraft-major blocks of one
-    autopilot period), with nothing else: no reads, writes, law or metrics."""
-    world = SixDofWorld(scenario, fleet_of(scenario), seeds=range(1, len(scenario.agents) + 1))
-    block = world.ap_every
+    law step), with nothing else: no autopilot, reads, writes, law or metrics."""
+    world = SixDofWorld(scenario, fleet_of(scenario), _seeds(scenario), autopilot=False)
+    block = scenario.law_every_ticks
     started = time.perf_counter()
     for _ in range(scenario.n_ticks // block):
         world.fleet.step(block)
+    return time.perf_counter() - started
+
+
+def world_seconds(scenario, io: bool) -> float:
+    """The harness's 6-DOF world alone under a constant command: the FDMs with their
+    autopilot systems, and with ``io`` the law step's command and state read as well."""
+    fleet = fleet_of(scenario)
+    world = SixDofWorld(scenario, fleet, _seeds(scenario))
+    block = scenario.law_every_ticks
+    u, v = np.zeros(len(fleet.ids)), fleet.v_max_mps
+    world.fleet.command(u, v)
+    started = time.perf_counter()
+    for _ in range(scenario.n_ticks // block):
+        if io:
+            world.fleet.fly(u, v, block)
+        else:
+            world.fleet.step(block)
     return time.perf_counter() - started
 
 
@@ -47,20 +70,26 @@ def harness_seconds(scenario) -> float:
 
 
 def bench_6dof(sizes=(1, 10, 50), aircraft: str = "c172p", duration_s: float = 30.0, repeats: int = 3, out=print):
+    """Bare stepping against the full harness, with the cost between them split in
+    three: the autopilot systems (inside JSBSim), the law step's command and state
+    read, and the rest (law, sensing, metrics: Python)."""
     out(f"6-DOF benchmark: {aircraft}, {duration_s:g} s simulated per run, FDM 120 Hz, law 20 Hz, best of {repeats}")
-    out(f"{'aircraft':>8}  {'ticks':>6}  {'bare s':>8}  {'harness s':>9}  {'ratio':>6}  {'bare us/ac-tick':>15}  {'overhead us/law step':>20}")
+    out(f"{'aircraft':>8}  {'bare s':>7}  {'harness s':>9}  {'ratio':>5}  {'bare us/ac-tick':>15}  "
+        f"{'autopilot':>9}  {'state I/O':>9}  {'law+metrics':>11}  (shares of bare)")
     rows = []
     for n in sizes:
         scenario = bench_scenario(n, aircraft, duration_s)
-        bare, full = [], []
+        times = {"bare": [], "autopilot": [], "io": [], "harness": []}
         for _ in range(repeats):
-            bare.append(bare_seconds(scenario))
-            full.append(harness_seconds(scenario))
-        b, h = min(bare), min(full)
-        law_steps = scenario.n_ticks // scenario.law_every_ticks
+            times["bare"].append(bare_seconds(scenario))
+            times["autopilot"].append(world_seconds(scenario, io=False))
+            times["io"].append(world_seconds(scenario, io=True))
+            times["harness"].append(harness_seconds(scenario))
+        b, ap, io, h = (min(times[k]) for k in ("bare", "autopilot", "io", "harness"))
         rows.append((n, b, h))
         out(
-            f"{n:>8}  {scenario.n_ticks:>6}  {b:>8.3f}  {h:>9.3f}  {h / b:>6.2f}  {b / scenario.n_ticks / n * 1e6:>15.2f}  {(h - b) / law_steps * 1e6:>20.1f}"
+            f"{n:>8}  {b:>7.3f}  {h:>9.3f}  {h / b:>5.2f}  {b / scenario.n_ticks / n * 1e6:>15.2f}  "
+            f"{(ap - b) / b:>+9.2f}  {(io - ap) / b:>+9.2f}  {(h - io) / b:>+11.2f}"
         )
     return rows
 

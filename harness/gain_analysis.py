@@ -28,7 +28,7 @@ import control as ct
 import numpy as np
 
 from aircraft.linear_model import DesignPoint, LinearModel, linearize, trimmed_fleet
-from controllers.autopilot import G_MPS2, AutopilotGains, AutopilotState, autopilot_step, heading_rate
+from controllers.autopilot import G_MPS2, AutopilotGains
 from harness.gain_design import dutch_roll
 from harness.loops import Margins, bandwidth_rad_s, closed_loop, controller_blocks, loop_transfer, margins, sampled_plant
 from harness.profiles import Profile
@@ -41,9 +41,9 @@ LAW_SEPARATION = 5.0  # closed turn-rate bandwidth / the law's bandwidth (see th
 # so what is left is the model's own simplifications, the largest being the
 # first-order fit of the powerplant lag (the c172p's piston engine spins up
 # along an S-curve: about 10 % of a speed step's peak). 15 % of the peak
-# separates that from a wrong model, a missing lag or a mis-signed loop,
-# which give errors of 20 % to 100 % (measured: without the powerplant lag
-# or the one-step FDM delay the Aerosonde's steps differ by 18-43 %).
+# separates that from a wrong model or a mis-signed loop, which give errors
+# of 20 % to 100 %, and from a missing lag (measured: without the powerplant
+# lag the speed steps differ by 14-19 % on the Aerosonde, 16-30 % on the c172p).
 STEP_AGREEMENT = 0.15
 AUTOPILOT_RATE_HZ = 40
 FDM_RATE_HZ = 120
@@ -202,7 +202,7 @@ def linear_step(T: ct.StateSpace, size: float, t_s: np.ndarray) -> np.ndarray:
 
 
 def nonlinear_step(profile: Profile, gains: AutopilotGains, point: DesignPoint, command: str, output: str, size: float, t_s: np.ndarray):
-    """The step response of the trimmed JSBSim aircraft under ``autopilot_step``, at each autopilot sample.
+    """The step response of the trimmed JSBSim aircraft under its autopilot system, at each autopilot sample.
 
     Taken as the difference between a flight with the step and one without:
     a trim is steady only to JSBSim's trim tolerance, and the slow drift it
@@ -212,26 +212,22 @@ def nonlinear_step(profile: Profile, gains: AutopilotGains, point: DesignPoint, 
 
 def _fly(profile: Profile, gains: AutopilotGains, point: DesignPoint, command: str, output: str, size: float, t_s: np.ndarray):
     ap_every = FDM_RATE_HZ // AUTOPILOT_RATE_HZ
-    dt_ap = 1.0 / AUTOPILOT_RATE_HZ
     fleet = trimmed_fleet(profile.jsbsim_model(), point, 1.0 / FDM_RATE_HZ)
-    meas = fleet.read_inner()
-    state = AutopilotState.initial(1, meas.bank_rad)
-    ref = {"u_cmd": 0.0, "v_cmd": point.speed_mps, "altitude_ref_m": float(meas.altitude_m[0])}
-
-    def value(m):
-        if output == "turn_rate_rad_s":
-            return float(-heading_rate(m.q_rad_s, m.r_rad_s, m.bank_rad, m.pitch_rad)[0])
-        return float(getattr(m, output)[0])
-
-    y0 = value(meas)
+    state = fleet.read()
+    ref = {"u_cmd": 0.0, "v_cmd": point.speed_mps, "altitude_ref_m": float(state.altitude_m[0])}
+    fleet.engage_autopilot(gains, ref["altitude_ref_m"], ap_every)
+    y0 = float(getattr(state, output)[0])
     out = np.empty(len(t_s))
     for k, t in enumerate(t_s):
-        out[k] = value(meas) - y0
         cmd = dict(ref)
         if t >= STEP_AT_S - 1e-9:
             cmd[command] += size
-        state, s = autopilot_step(state, gains, fleet.trim, np.array([cmd["u_cmd"]]), np.array([cmd["v_cmd"]]), cmd["altitude_ref_m"], meas, dt_ap)
-        meas = fleet.fly(s.aileron, s.elevator, s.rudder, s.throttle, ap_every)
+        fleet.command([cmd["u_cmd"]], [cmd["v_cmd"]])
+        fleet.set_altitude_ref([cmd["altitude_ref_m"]])
+        # sampled where the linear loop is: in the frame the autopilot runs in, before its command acts
+        fleet.step(1)
+        out[k] = float(getattr(fleet.read(), output)[0]) - y0
+        fleet.step(ap_every - 1)
     return out
 
 
@@ -239,7 +235,7 @@ def analyse_point(profile: Profile, gains: AutopilotGains, point: DesignPoint) -
     dt = 1.0 / AUTOPILOT_RATE_HZ
     model = linearize(profile.jsbsim_model(), point, 1.0 / FDM_RATE_HZ)
     blocks = controller_blocks(model, gains, dt)
-    plant = sampled_plant(model, dt, 1.0 / FDM_RATE_HZ)
+    plant = sampled_plant(model, dt)
     t_s = np.arange(0.0, STEP_WINDOW_S, dt)
 
     loops = []

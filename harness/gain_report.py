@@ -171,7 +171,8 @@ def write_report(analysis: GainAnalysis, design: DesignResult | None, out_dir: P
         "![Linear against JSBSim](linear_vs_jsbsim.png)",
         "",
         f"Linear models: JSBSim's FGLinearization about each trim; powerplant lag identified from a throttle step "
-        f"({cruise.model.thrust_lag_s:.2f} s at cruise); one FDM step of input delay; longitudinal-lateral coupling "
+        f"({cruise.model.thrust_lag_s:.2f} s at cruise); sampled by a zero-order hold without delay (the autopilot runs "
+        f"inside the FDM, after the motion is integrated); longitudinal-lateral coupling "
         f"{cruise.model.coupling():.2g} of the largest entry of A.",
     ]
     if design and (design.zeroed or design.notes):

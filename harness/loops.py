@@ -23,10 +23,10 @@ import numpy as np
 import scipy.linalg
 
 from aircraft.linear_model import LinearModel
-from controllers.autopilot import AutopilotGains, AutopilotState, bank_from_turn_rate, heading_rate, pitch_from_altitude, surfaces_from
-from aircraft.jsbsim_fleet import InnerState, Trim
+from controllers.autopilot import AutopilotGains, AutopilotState, Measurements, bank_from_turn_rate, heading_rate, pitch_from_altitude, surfaces_from
+from aircraft.jsbsim_fleet import Trim
 
-MEASURED = ("altitude_m", "bank_rad", "pitch_rad", "airspeed_mps", "p_rad_s", "q_rad_s", "r_rad_s")
+MEASURED = tuple(Measurements.__dataclass_fields__)
 
 
 def jacobian_block(step, x0, u0, rel_step=1e-6):
@@ -56,7 +56,7 @@ def jacobian_block(step, x0, u0, rel_step=1e-6):
 def _meas(trim_state: dict, **given):
     ones = next(iter(given.values()))
     full = {name: given.get(name, np.full_like(ones, trim_state[name])) for name in MEASURED}
-    return InnerState(**full)
+    return Measurements(**full)
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,13 +124,15 @@ def _ss(A, B, C, D, inputs, outputs, dt_s, name):
     return ct.ss(A, B, C, D, dt_s, inputs=inputs, outputs=outputs, states=[f"{name}.x{k}" for k in range(nx)], name=name)
 
 
-def sampled_plant(model: LinearModel, dt_s: float, delay_s: float) -> ct.StateSpace:
+def sampled_plant(model: LinearModel, dt_s: float, delay_s: float = 0.0) -> ct.StateSpace:
     """The aircraft's linear model under a zero-order hold at the autopilot rate.
 
-    JSBSim acts on a surface command one FDM step after it is written (its
-    loop integrates the motion before the forces are recomputed), so each
-    held input starts ``delay_s`` late; the exact sampled model of a delayed
-    hold (Astrom & Wittenmark, Computer-Controlled Systems, sec. 2.3):
+    The autopilot system runs inside the FDM after the motion is integrated
+    and its commands act in the same frame's forces: a hold without delay.
+    A controller outside the FDM acts one FDM step late (JSBSim integrates
+    the motion before it recomputes the forces); ``delay_s`` models such a
+    late hold exactly (Astrom & Wittenmark, Computer-Controlled Systems,
+    sec. 2.3):
 
         x[k+1] = Phi x[k] + Gamma1 u[k] + Gamma0 u[k-1]
 
@@ -143,7 +145,10 @@ def sampled_plant(model: LinearModel, dt_s: float, delay_s: float) -> ct.StateSp
         M = scipy.linalg.expm(np.block([[A, B], [np.zeros((m, n + m))]]) * t)
         return M[:n, :n], M[:n, n:]
 
-    Phi, _ = hold(dt_s)
+    Phi, Gamma = hold(dt_s)
+    labels = {"inputs": plant.input_labels, "outputs": plant.output_labels, "name": "aircraft"}
+    if delay_s == 0.0:
+        return ct.ss(Phi, Gamma, np.eye(n), np.zeros((n, m)), dt_s, states=plant.state_labels, **labels)
     late, Psi_late = hold(dt_s - delay_s)
     _, Psi_delay = hold(delay_s)
     Gamma1, Gamma0 = Psi_late, late @ Psi_delay
@@ -151,7 +156,7 @@ def sampled_plant(model: LinearModel, dt_s: float, delay_s: float) -> ct.StateSp
     Bd = np.vstack([Gamma1, np.eye(m)])
     Cd = np.hstack([np.eye(n), np.zeros((n, m))])
     states = list(plant.state_labels) + [f"{u}_held" for u in plant.input_labels]
-    return ct.ss(Ad, Bd, Cd, np.zeros((n, m)), dt_s, inputs=plant.input_labels, outputs=plant.output_labels, states=states, name="aircraft")
+    return ct.ss(Ad, Bd, Cd, np.zeros((n, m)), dt_s, states=states, **labels)
 
 
 def _renamed(sys: ct.StateSpace, outputs: dict) -> ct.StateSpace:

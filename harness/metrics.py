@@ -9,6 +9,7 @@ turning at rate u the true path departs from that chord by at most
 
 import math
 
+import numba
 import numpy as np
 
 from harness.neighbours import pair_index
@@ -35,6 +36,9 @@ class SeparationMonitor:
         self._episode_min_m = np.full(n_pairs, np.inf)
         self._approach_tick = np.full(n_pairs, -1)  # since when the pair is within approach_m
         self._diagnosis: dict[int, dict] = {}
+        # the kernel's outputs: distances, entering and started (positions in the observed
+        # pairs), ended (pair numbers)
+        self._buffers = (np.empty(n_pairs), np.empty(n_pairs, dtype=np.int64), np.empty(n_pairs, dtype=np.int64), np.empty(n_pairs, dtype=np.int64))
         self.intrusions: list[dict] = []
         self.events: list[tuple] = []  # (tick, "start" | "end", (id_a, id_b), distance_m), drained by a recorder  # closed episodes, in the order they ended
         self._last_tick = 0
@@ -48,40 +52,29 @@ class SeparationMonitor:
         intrusions (the law is 2-D), 3-D distance is reported beside it.
         """
         k = pair_index(i, j, self.n)
-        distance_m, when = _closest_approach(q_prev[j] - q_prev[i], q[j] - q[i])
-        if q3 is not None:  # reported only: sampled, not interpolated
-            d3 = q3[j] - q3[i]
-            self.min_distance_3d_m[k] = np.minimum(self.min_distance_3d_m[k], np.sqrt((d3 * d3).sum(axis=1)))
-        closer = distance_m < self.min_distance_m[k]
-        self.min_distance_m[k[closer]] = distance_m[closer]
-        self.min_tick[k[closer]] = tick - ticks_since + when[closer] * ticks_since
-
-        contact_m = self.radius_m[i] + self.radius_m[j]
-        close = distance_m - contact_m <= self.approach_m
-        entering = close & (self._approach_tick[k] < 0)
+        has_3d = q3 is not None  # reported only: sampled, not interpolated
+        if not has_3d:
+            q3 = np.zeros((self.n, 3))
+        buf = self._buffers
+        if k.shape[0] > buf[0].shape[0]:  # the kernel writes unchecked: never more pairs than there are
+            raise ValueError(f"{k.shape[0]} pairs observed among {self.n} agents: pairs must be distinct")
+        n_entering, n_started, n_ended = _observe_pairs(
+            tick, ticks_since, k, i, j, q_prev, q, q3, has_3d, self.radius_m, float(self.approach_m),
+            self.min_distance_m, self.min_distance_3d_m, self.min_tick, self._approach_tick,
+            self._intruding, self._start_tick, self._episode_min_m, *buf,
+        )
+        distance_m, entering, started, ended = buf[0], buf[1][:n_entering], buf[2][:n_started], buf[3][:n_ended]
+        # the rare events, in Python: approaches, intrusions starting and ending
         if self.approach_log is not None:
-            for p, a, b in zip(k[entering], i[entering], j[entering]):
-                self.approach_log.begin(int(p), int(a), int(b))
-        near = np.zeros_like(self._intruding)
-        near[k[close]] = True
-        self._approach_tick[k[entering]] = tick - ticks_since
-        self._approach_tick[~near] = -1
-        inside = distance_m < contact_m
-        now = np.zeros_like(self._intruding)
-        now[k[inside]] = True
-        started = np.flatnonzero(now & ~self._intruding)
-        self._start_tick[started] = tick
-        self._episode_min_m[started] = np.inf
-        for p in started:
-            a, b = _pair_of(p, self.n)
+            for e in entering:
+                self.approach_log.begin(int(k[e]), int(i[e]), int(j[e]))
+        for e in started:
+            p = int(k[e])
             if self.approach_log is not None:
-                self._diagnosis[p] = self.approach_log.diagnose(p, a, b, int(self._approach_tick[p]))
-            self.events.append((tick, "start", (self.ids[a], self.ids[b]), float(distance_m[np.flatnonzero(k == p)[0]])))
-        ki = k[inside]
-        self._episode_min_m[ki] = np.minimum(self._episode_min_m[ki], distance_m[inside])
-        for p in np.flatnonzero(self._intruding & ~now):
-            self._close(p, tick, open_at_end=False)
-        self._intruding = now
+                self._diagnosis[p] = self.approach_log.diagnose(p, int(i[e]), int(j[e]), int(self._approach_tick[p]))
+            self.events.append((tick, "start", (self.ids[i[e]], self.ids[j[e]]), float(distance_m[e])))
+        for p in ended:
+            self._close(int(p), tick, open_at_end=False)
         self._last_tick = tick
 
     def _close(self, p: int, end_tick: int, open_at_end: bool):
@@ -129,14 +122,61 @@ class SeparationMonitor:
         return records
 
 
-def _closest_approach(rel_prev, rel):
-    """Smallest |rel(s)| for rel moving linearly from rel_prev (s = 0) to rel (s = 1); (distance, s)."""
-    motion = rel - rel_prev
-    speed_sq = (motion * motion).sum(axis=1)
-    s = -(rel_prev * motion).sum(axis=1) / np.maximum(speed_sq, 1e-300)
-    s = np.minimum(np.maximum(s, 0.0), 1.0)
-    closest = rel_prev + s[:, None] * motion
-    return np.sqrt((closest * closest).sum(axis=1)), s
+@numba.njit(cache=True)
+def _observe_pairs(tick, ticks_since, k, i, j, q_prev, q, q3, has_3d, radius, approach_m,
+                   min_distance, min_distance_3d, min_tick, approach_tick, intruding, start_tick, episode_min,
+                   distance, entering, started, ended):
+    """One sample of :meth:`SeparationMonitor.observe`, compiled: numpy's per-call
+    overhead on a few hundred pairs cost more than the arithmetic.
+
+    Updates the per-pair arrays in place (all indexed by pair number), writes
+    the horizontal distances, the positions in (i, j) of the pairs entering
+    approach range and of those starting an intrusion, and the pair numbers
+    of the intrusions that ended, and returns the three counts. It returns no
+    array, so it never calls back into Python, where a signal could interrupt
+    it half done."""
+    n_entering = n_started = n_ended = 0
+    near = np.zeros(min_distance.shape[0], dtype=np.bool_)
+    now = np.zeros(min_distance.shape[0], dtype=np.bool_)
+    for e in range(k.shape[0]):
+        a, b, p = i[e], j[e], k[e]
+        # closest approach of the relative motion between the two samples
+        rx0, ry0 = q_prev[b, 0] - q_prev[a, 0], q_prev[b, 1] - q_prev[a, 1]
+        mx, my = (q[b, 0] - q[a, 0]) - rx0, (q[b, 1] - q[a, 1]) - ry0
+        s = -(rx0 * mx + ry0 * my) / max(mx * mx + my * my, 1e-300)
+        s = min(max(s, 0.0), 1.0)
+        cx, cy = rx0 + s * mx, ry0 + s * my
+        d = np.sqrt(cx * cx + cy * cy)
+        distance[e] = d
+        if d < min_distance[p]:
+            min_distance[p] = d
+            min_tick[p] = tick - ticks_since + s * ticks_since
+        if has_3d:
+            dx, dy, dz = q3[b, 0] - q3[a, 0], q3[b, 1] - q3[a, 1], q3[b, 2] - q3[a, 2]
+            min_distance_3d[p] = min(min_distance_3d[p], np.sqrt(dx * dx + dy * dy + dz * dz))
+        contact = radius[a] + radius[b]
+        if d - contact <= approach_m:
+            near[p] = True
+            if approach_tick[p] < 0:
+                entering[n_entering] = e
+                n_entering += 1
+                approach_tick[p] = tick - ticks_since
+        if d < contact:
+            now[p] = True
+            if not intruding[p]:
+                started[n_started] = e
+                n_started += 1
+                start_tick[p] = tick
+                episode_min[p] = np.inf
+            episode_min[p] = min(episode_min[p], d)
+    for p in range(min_distance.shape[0]):
+        if not near[p]:
+            approach_tick[p] = -1
+        if intruding[p] and not now[p]:
+            ended[n_ended] = p
+            n_ended += 1
+        intruding[p] = now[p]
+    return n_entering, n_started, n_ended
 
 
 def _pair_of(p: int, n: int):

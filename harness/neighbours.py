@@ -4,6 +4,7 @@ Pairs are unordered ``(i, j)`` with ``i < j``, sorted, so every consumer sees
 them in the same order whatever method found them (bit-identical results).
 """
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -22,18 +23,16 @@ class NeighbourFinder:
     def __init__(self, n_agents: int):
         self.n = n_agents
         self.dense = n_agents <= DENSE_MAX_AGENTS
-        self._all_i, self._all_j = np.triu_indices(n_agents, k=1)
+        self._buffers = None  # (i, j, distance) for every pair, allocated by the first dense call
 
     def pairs(self, position_m: np.ndarray, active: np.ndarray, range_m: float):
         """Return ``(i, j, distance_m)`` for active pairs with distance <= range_m."""
         if self.dense:
-            i, j = self._all_i, self._all_j
-            keep = active[i] & active[j]
-            i, j = i[keep], j[keep]
-            delta = position_m[j] - position_m[i]
-            dist = np.hypot(delta[:, 0], delta[:, 1])
-            near = dist <= range_m
-            return i[near], j[near], dist[near]
+            if self._buffers is None:
+                n_pairs = self.n * (self.n - 1) // 2
+                self._buffers = (np.empty(n_pairs, dtype=np.int64), np.empty(n_pairs, dtype=np.int64), np.empty(n_pairs))
+            count = _dense_pairs(position_m[: self.n], active[: self.n], float(range_m), *self._buffers)
+            return tuple(b[:count].copy() for b in self._buffers)
         idx = np.flatnonzero(active)
         found = cKDTree(position_m[idx]).query_pairs(range_m, output_type="ndarray")
         if len(found) == 0:
@@ -45,3 +44,24 @@ class NeighbourFinder:
         i, j = i[order], j[order]
         delta = position_m[j] - position_m[i]
         return i, j, np.hypot(delta[:, 0], delta[:, 1])
+
+
+@numba.njit(cache=True)
+def _dense_pairs(position_m, active, range_m, i, j, dist):
+    """All active pairs within ``range_m`` into ``i, j, dist``, in pair-index order;
+    returns their count. Compiled (one pass, no temporaries: at a few hundred pairs
+    numpy's per-call overhead was the cost); it returns no array, so it never calls
+    back into Python, where a signal could interrupt it half done."""
+    n = position_m.shape[0]
+    count = 0
+    for a in range(n):
+        if not active[a]:
+            continue
+        for b in range(a + 1, n):
+            if not active[b]:
+                continue
+            d = np.hypot(position_m[b, 0] - position_m[a, 0], position_m[b, 1] - position_m[a, 1])
+            if d <= range_m:
+                i[count], j[count], dist[count] = a, b, d
+                count += 1
+    return count

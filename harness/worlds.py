@@ -2,8 +2,9 @@
 
 A world is observed at law steps, takes the law's (u, v) command, holds it,
 and advances to the next law step. The unicycle world steps exact arcs each
-tick; the 6-DOF world runs its autopilot at ``sixdof.autopilot_rate_hz`` and
-every FDM at the tick rate in between.
+tick; in the 6-DOF world every FDM steps at the tick rate and runs its
+autopilot inside (``controllers/autopilot_system.xml``) at
+``sixdof.autopilot_rate_hz``, so Python touches an aircraft once per law step.
 """
 
 import math
@@ -14,7 +15,7 @@ import numpy as np
 from aircraft.geodesy import LocalFrame
 from aircraft.jsbsim_fleet import JSBSimFleet
 from aircraft.unicycle import UnicycleLimits, UnicyclePlant
-from controllers.autopilot import G_MPS2, AutopilotGains, AutopilotState, autopilot_step
+from controllers.autopilot import G_MPS2, AutopilotGains
 from harness.profiles import load_profile
 from harness.scaling import cruise_altitude_m
 from harness.scenario import Fleet, Scenario
@@ -67,11 +68,13 @@ class UnicycleWorld:
 
 
 class SixDofWorld:
-    """JSBSim aircraft under the vectorized autopilot, in one ENU frame."""
+    """JSBSim aircraft under their autopilots, in one ENU frame.
 
-    def __init__(self, scenario: Scenario, fleet: Fleet, seeds):
+    ``autopilot=False`` builds the same trimmed fleet without the autopilot
+    system, for the benchmark's bare stepping; it cannot be commanded."""
+
+    def __init__(self, scenario: Scenario, fleet: Fleet, seeds, autopilot: bool = True):
         self.ap_every = scenario.simulation.tick_rate_hz // scenario.sixdof.autopilot_rate_hz
-        self.dt_ap = self.ap_every * scenario.dt_s
         self.profiles = [load_profile(a.aircraft) for a in scenario.agents]
         n = len(fleet.ids)
         self.altitude_ref_m = np.full(n, cruise_altitude_m(scenario))
@@ -86,6 +89,7 @@ class SixDofWorld:
             fleet.v_max_mps,
             scenario.dt_s,
             seeds,
+            autopilot=autopilot,
         )
         air = scenario.environment
         if not air.calm:
@@ -101,7 +105,8 @@ class SixDofWorld:
                 ]
             ).T.copy()
         )
-        self.ap_state = AutopilotState.initial(n)
+        if autopilot:
+            self.fleet.engage_autopilot(self.gains, self.altitude_ref_m, self.ap_every)
         self.turn_rate_max_rad_s = fleet.turn_rate_max_rad_s
         self._clipped = np.zeros(n, dtype=bool)
         self.u_cmd, self.v_cmd = np.zeros(n), fleet.v_max_mps.copy()
@@ -127,32 +132,26 @@ class SixDofWorld:
         return G_MPS2 * np.tan(self.gains.bank_max_rad) / np.maximum(obs.speed_mps, 1.0)
 
     def advance(self, n_ticks: int, on_sample=None, sample_every: int = 0):
-        """Autopilot steps on fresh inner-loop measurements, FDMs at every tick between;
+        """FDMs (and the autopilots inside them) for ``n_ticks``;
         ``on_sample(observation)`` every ``sample_every`` ticks strictly inside."""
-        count = np.zeros_like(self.limited_ticks)
-        meas = self.state
+        limited_before = self.state.bank_limited_steps
         end = self.tick + n_ticks
-        for _ in range(n_ticks // self.ap_every):
-            self.ap_state, surfaces = autopilot_step(
-                self.ap_state, self.gains, self.fleet.trim, self.u_cmd, self.v_cmd, self.altitude_ref_m, meas, self.dt_ap
-            )
-            count += surfaces.bank_limited | self._clipped
-            if on_sample is None:
-                meas = self.fleet.fly(surfaces.aileron, surfaces.elevator, surfaces.rudder, surfaces.throttle, self.ap_every)
-                self.tick += self.ap_every
-                continue
-            self.fleet.write(surfaces.aileron, surfaces.elevator, surfaces.rudder, surfaces.throttle)
-            stop = self.tick + self.ap_every
-            while self.tick < stop:
-                k = min(sample_every - self.tick % sample_every, stop - self.tick)
+        if on_sample is None:
+            self.state = self.fleet.fly(self.u_cmd, self.v_cmd, n_ticks)
+            self.tick = end
+        else:
+            self.fleet.command(self.u_cmd, self.v_cmd)
+            while self.tick < end:
+                k = min(sample_every - self.tick % sample_every, end - self.tick)
                 self.fleet.step(k)
                 self.tick += k
-                if self.tick % sample_every == 0 and self.tick < end:
+                if self.tick < end:
                     self.state = self.fleet.read()
                     on_sample(self.observe())
-            meas = self.fleet.read_inner()
-        self.limited_ticks = count * self.ap_every
-        self.state = self.fleet.read()
+            self.state = self.fleet.read()
+        # a command clipped to the agent's turn-rate limit counts as limited throughout
+        steps = np.where(self._clipped, n_ticks // self.ap_every, self.state.bank_limited_steps - limited_before)
+        self.limited_ticks = steps * self.ap_every
 
     def failure(self, obs: Observation):
         s = self.state

@@ -7,45 +7,26 @@ import pytest
 
 from aircraft.geodesy import LocalFrame, geodetic_to_ecef
 from aircraft.jsbsim_fleet import JSBSimFleet
-from controllers.autopilot import AutopilotState, autopilot_step
 from harness.profiles import available_profiles, load_profile
+
+from conftest import jsbsim_fleet
 
 AIRCRAFT = available_profiles()
 G = 9.80665
 
 
-def _fleet(name, starts=((0.0, 0.0),), headings_deg=(90.0,), speed=None, altitude=None):
-    profile = load_profile(name)
-    n = len(starts)
-    return profile, JSBSimFleet(
-        [f"ac{k}" for k in range(n)],
-        [profile.jsbsim_model()] * n,
-        LocalFrame(46.5, 6.6, 0.0),
-        starts,
-        altitude or profile.defaults.altitude_m,
-        np.radians(headings_deg),
-        [speed or profile.envelope.cruise_mps] * n,
-        1 / 120,
-        seeds=range(1, n + 1),
-    )
-
-
 def _fly(profile, fleet, u_of_t, v_of_t, seconds, ap_hz=40):
-    """Close the autopilot around the fleet; return times and states at the autopilot rate."""
+    """Engage the autopilots, command (u, v) at the autopilot rate; return times and states."""
     every = 120 // ap_hz
     dt = every / 120
-    gains = profile.autopilot_gains()
-    state = AutopilotState.initial(len(fleet.ids))
-    s = fleet.read()
-    h_ref = s.altitude_m.copy()
+    fleet.engage_autopilot(profile.autopilot_gains(), fleet.read().altitude_m, every)
+    h_ref = fleet.read().altitude_m.copy()
     log = []
     for k in range(round(seconds / dt)):
         t = k * dt
-        state, surf = autopilot_step(state, gains, fleet.trim, u_of_t(t), v_of_t(t), h_ref, s, dt)
-        fleet.write(surf.aileron, surf.elevator, surf.rudder, surf.throttle)
+        fleet.command(u_of_t(t), v_of_t(t))
         fleet.step(every)
-        s = fleet.read()
-        log.append((t + dt, s))
+        log.append((t + dt, fleet.read()))
     return h_ref, log
 
 
@@ -53,7 +34,7 @@ def _fly(profile, fleet, u_of_t, v_of_t, seconds, ap_hz=40):
 def test_start_pose_lands_where_the_scenario_put_it(name):
     # 15 km east of the origin the local normal tilts by 0.13 deg: the adapter
     # must place the aircraft by the frame, not by a flat-earth offset.
-    _, fleet = _fleet(name, starts=((0.0, 0.0), (15000.0, -4000.0)), headings_deg=(90.0, 0.0))
+    _, fleet = jsbsim_fleet(name, starts=((0.0, 0.0), (15000.0, -4000.0)), headings_deg=(90.0, 0.0))
     s = fleet.read()
     np.testing.assert_allclose(s.position_enu_m[:, :2], [[0.0, 0.0], [15000.0, -4000.0]], atol=0.01)  # trim moves nothing
     np.testing.assert_allclose(s.altitude_m, load_profile(name).defaults.altitude_m, atol=0.01)
@@ -71,7 +52,7 @@ def test_local_frame_round_trip():
 
 @pytest.mark.parametrize("name", AIRCRAFT)
 def test_straight_level_flight_holds_heading_altitude_and_speed(name):
-    profile, fleet = _fleet(name)
+    profile, fleet = jsbsim_fleet(name)
     v = profile.envelope.cruise_mps
     h_ref, log = _fly(profile, fleet, lambda t: np.zeros(1), lambda t: np.array([v]), 60.0)
     late = [s for t, s in log if t >= 10.0]
@@ -87,7 +68,7 @@ def test_straight_level_flight_holds_heading_altitude_and_speed(name):
 @pytest.mark.parametrize("name", AIRCRAFT)
 def test_turn_rate_step_settles_to_the_coordinated_turn(name):
     # Step to half the aircraft's turn-rate limit (a right turn: u < 0).
-    profile, fleet = _fleet(name)
+    profile, fleet = jsbsim_fleet(name)
     v = profile.envelope.cruise_mps
     u_step = -0.5 * profile.turn_rate_limit_rad_s(v)
     h_ref, log = _fly(profile, fleet, lambda t: np.array([u_step if t >= 5.0 else 0.0]), lambda t: np.array([v]), 35.0)
@@ -106,7 +87,7 @@ def test_turn_rate_step_settles_to_the_coordinated_turn(name):
 
 @pytest.mark.parametrize("name", AIRCRAFT)
 def test_speed_step_settles(name):
-    profile, fleet = _fleet(name)
+    profile, fleet = jsbsim_fleet(name)
     v = profile.envelope.cruise_mps
     dv = 0.1 * v
     h_ref, log = _fly(profile, fleet, lambda t: np.zeros(1), lambda t: np.array([v + (dv if t >= 5.0 else 0.0)]), 45.0)

@@ -16,9 +16,9 @@ from test_cli import harness
 # 6-DOF baselines (tests/baselines/, checked in test_sweep.py). Asserted to
 # the baseline check's tolerance, 1 % of the margin (harness/baseline.py).
 FOUND = {
-    ("paper_head_on", "c172p"): (1261.143, 0, True),
-    ("paper_five_crossing", "c172p"): (1661.952, 0, True),
-    ("circle_swap_8", "c172p"): (1548.549, 0, True),
+    ("paper_head_on", "c172p"): (1260.825, 0, True),
+    ("paper_five_crossing", "c172p"): (1661.945, 0, True),
+    ("circle_swap_8", "c172p"): (1548.501, 0, True),
     # the tail chases start at their closest: the margin is the initial one;
     # the front aircraft's destination lies beyond the run
     ("paper_tail_chase", "c172p"): (1377.051, 0, False),
@@ -122,7 +122,7 @@ def test_6dof_summary_has_the_inner_loop_metrics():
 REGRESSION = SCENARIOS.parent / "tests" / "regressions" / "turn_limited_15dps_seed6.toml"
 
 
-@pytest.mark.parametrize("aircraft, depth_m", [("aerosonde", 68.097), ("c172p", 128.274)])
+@pytest.mark.parametrize("aircraft, depth_m", [("aerosonde", 68.342), ("c172p", 128.807)])
 def test_turn_limited_counterexample_intrudes_in_6dof_and_says_why(aircraft, depth_m):
     # The unicycle counterexample (tests/regressions/) flown by aircraft: it
     # intrudes deeper than the unicycle (0.37 r); the diagnosis names the limit.

@@ -1,0 +1,106 @@
+"""The inner loops flown inside JSBSim: ``controllers/autopilot_system.xml`` on any model.
+
+JSBSim loads a ``<system>`` only when the aircraft file names it, and the
+bundled models are not ours to edit, so each model is flown as a variant: a
+copy of its aircraft file naming the autopilot system, in a per-process
+directory, beside links to the model's other files. The variant differs
+from the model in that one line; with the autopilot disengaged it flies
+identically (its channels do not run), which is how a fleet trims.
+"""
+
+import atexit
+import shutil
+import tempfile
+from dataclasses import fields
+from pathlib import Path
+
+import jsbsim
+import numpy as np
+
+SYSTEM_FILE = Path(__file__).resolve().parent.parent / "controllers" / "autopilot_system.xml"
+SYSTEM_NAME = "harness_autopilot"
+INCLUDE = f'<system file="{SYSTEM_NAME}"/>'
+
+ENGAGED = "harness/ap/engaged"
+FRAMES_PER_STEP = "harness/ap/frames-per-step"
+DT = "harness/ap/dt-s"
+ALTITUDE_REF = "harness/ap/altitude-ref-m"
+COMMAND = ("harness/ap/turn-rate-cmd-rad_sec", "harness/ap/airspeed-cmd-mps")  # the law's (u, v)
+LIMITED_STEPS = "harness/ap/bank-limited-steps"
+# the state the Python specification carries as AutopilotState, by its field names
+STATE = {
+    "bank_cmd_rad": "harness/ap/bank-cmd-rad",
+    "turn_integral": "harness/ap/turn-integral",
+    "roll_integral": "harness/ap/roll-integral",
+    "altitude_integral": "harness/ap/altitude-integral",
+    "airspeed_integral": "harness/ap/airspeed-integral",
+}
+SURFACES = ("harness/ap/aileron", "harness/ap/elevator", "harness/ap/rudder", "harness/ap/throttle")
+
+
+def gain_property(field: str) -> str:
+    return f"harness/ap/gain/{field}"
+
+
+def trim_property(field: str) -> str:
+    return f"harness/ap/trim/{field}"
+
+
+_VARIANTS: dict = {}
+_ROOT: Path | None = None
+
+
+def _variants_root() -> Path:
+    global _ROOT
+    if _ROOT is None:
+        _ROOT = Path(tempfile.mkdtemp(prefix="harness-models-"))
+        atexit.register(shutil.rmtree, _ROOT, True)
+    return _ROOT
+
+
+def with_autopilot(model):
+    """``model`` (a :class:`aircraft.jsbsim_fleet.JSBSimModel`) with the autopilot system added."""
+    if model in _VARIANTS:
+        return _VARIANTS[model]
+    source_dir = Path(model.aircraft_dir or Path(jsbsim.get_default_root_dir()) / "aircraft") / model.name
+    source = source_dir / f"{model.name}.xml"
+    try:
+        text = source.read_text()
+    except OSError as exc:
+        raise ValueError(f"JSBSim model {model.name!r}: cannot read {source}: {exc.strerror}") from None
+    end = text.rfind("</fdm_config>")
+    if end < 0:
+        raise ValueError(f"JSBSim model {model.name!r}: {source} has no </fdm_config>")
+    # JSBSim loads every <system> before the flight control, wherever it stands,
+    # so the autopilot's commands reach the model's own FCS in the same frame
+    aircraft_root = Path(tempfile.mkdtemp(dir=_variants_root()))
+    target = aircraft_root / model.name
+    (target / "Systems").mkdir(parents=True)
+    for entry in source_dir.iterdir():
+        if entry.name not in (source.name, "Systems"):
+            (target / entry.name).symlink_to(entry)
+    if (source_dir / "Systems").is_dir():
+        for entry in (source_dir / "Systems").iterdir():
+            (target / "Systems" / entry.name).symlink_to(entry)
+    shutil.copyfile(SYSTEM_FILE, target / "Systems" / f"{SYSTEM_NAME}.xml")
+    (target / source.name).write_text(text[:end] + f"  {INCLUDE}\n" + text[end:])
+    engine_dir = model.engine_dir or Path(jsbsim.get_default_root_dir()) / "engine"
+    variant = type(model)(model.name, aircraft_root, engine_dir)
+    _VARIANTS[model] = variant
+    return variant
+
+
+def engage(fdm, gains, trim, k: int, n: int, altitude_ref_m: float, frames_per_step: int, dt_s: float):
+    """Load aircraft ``k``'s gains and trim into its autopilot (of ``n``) and engage it.
+
+    ``gains`` (AutopilotGains) and ``trim`` (Trim) hold scalars or per-aircraft
+    arrays. The first autopilot step runs in the next frame, then one every
+    ``frames_per_step`` frames; its integrators start at zero and its bank
+    command at wings level."""
+    for values, prop in ((gains, gain_property), (trim, trim_property)):
+        for f in fields(values):
+            fdm[prop(f.name)] = float(np.broadcast_to(getattr(values, f.name), (n,))[k])
+    fdm[ALTITUDE_REF] = float(altitude_ref_m)
+    fdm[FRAMES_PER_STEP] = float(frames_per_step)
+    fdm[DT] = frames_per_step * dt_s
+    fdm[ENGAGED] = 1.0
