@@ -11,11 +11,8 @@ identically (its channels do not run), which is how a fleet trims.
 import atexit
 import shutil
 import tempfile
-from dataclasses import fields
 from pathlib import Path
 
-import jsbsim
-import numpy as np
 
 SYSTEM_FILE = Path(__file__).resolve().parent.parent / "controllers" / "autopilot_system.xml"
 SYSTEM_NAME = "harness_autopilot"
@@ -62,7 +59,7 @@ def with_autopilot(model):
     """``model`` (a :class:`aircraft.jsbsim_fleet.JSBSimModel`) with the autopilot system added."""
     if model in _VARIANTS:
         return _VARIANTS[model]
-    source_dir = Path(model.aircraft_dir or Path(jsbsim.get_default_root_dir()) / "aircraft") / model.name
+    source_dir = model.aircraft_path / model.name
     source = source_dir / f"{model.name}.xml"
     try:
         text = source.read_text()
@@ -84,23 +81,22 @@ def with_autopilot(model):
             (target / "Systems" / entry.name).symlink_to(entry)
     shutil.copyfile(SYSTEM_FILE, target / "Systems" / f"{SYSTEM_NAME}.xml")
     (target / source.name).write_text(text[:end] + f"  {INCLUDE}\n" + text[end:])
-    engine_dir = model.engine_dir or Path(jsbsim.get_default_root_dir()) / "engine"
-    variant = type(model)(model.name, aircraft_root, engine_dir)
+    variant = type(model)(model.name, aircraft_root, model.engine_path)
     _VARIANTS[model] = variant
     return variant
 
 
-def engage(fdm, gains, trim, k: int, n: int, altitude_ref_m: float, frames_per_step: int, dt_s: float):
-    """Load aircraft ``k``'s gains and trim into its autopilot (of ``n``) and engage it.
+def engage(fdm, gains: dict, trim: dict, altitude_ref_m: float, frames_per_step: int, dt_s: float):
+    """Load one aircraft's gains and trim (``{field: value}`` of AutopilotGains and Trim)
+    into its autopilot and engage it.
 
-    ``gains`` (AutopilotGains) and ``trim`` (Trim) hold scalars or per-aircraft
-    arrays. The first autopilot step runs in the next frame, then one every
+    The first autopilot step runs in the next frame, then one every
     ``frames_per_step`` frames; its integrators start at zero and its bank
     command at wings level."""
     for values, prop in ((gains, gain_property), (trim, trim_property)):
-        for f in fields(values):
-            fdm[prop(f.name)] = float(np.broadcast_to(getattr(values, f.name), (n,))[k])
-    fdm[ALTITUDE_REF] = float(altitude_ref_m)
+        for name, value in values.items():
+            fdm[prop(name)] = value
+    fdm[ALTITUDE_REF] = altitude_ref_m
     fdm[FRAMES_PER_STEP] = float(frames_per_step)
     fdm[DT] = frames_per_step * dt_s
     fdm[ENGAGED] = 1.0

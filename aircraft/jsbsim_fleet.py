@@ -10,6 +10,7 @@ first, then altitude and heading, then airspeed (setting latitude after the
 airspeed changes the airspeed), then ``run_ic``, engines running, full trim.
 """
 
+import dataclasses
 import math
 import os
 import sys
@@ -27,10 +28,9 @@ import jsbsim  # noqa: E402
 
 KT_MPS = 1852.0 / 3600.0
 
-# READ: the state, at every law step; WRITE: the controls, written directly
-# only while the autopilot is disengaged (identification); TRIM: read after
-# the trim. Checked once at start: a typo'd name would otherwise read 0.0 or
-# create a new property.
+# READ: the state, at every law step; TRIM: the controls the trim sets (and
+# the autopilot then drives) and the trim pitch, read after the trim. Checked
+# once at start: a typo'd name would otherwise read 0.0 or create a new property.
 READ = (
     "position/ecef-x-ft",
     "position/ecef-y-ft",
@@ -49,7 +49,6 @@ READ = (
     "velocities/r-rad_sec",
     "accelerations/Nz",
 )
-WRITE = ("fcs/aileron-cmd-norm", "fcs/elevator-cmd-norm", "fcs/rudder-cmd-norm", "fcs/throttle-cmd-norm")
 AUTOPILOT_READ = (jsbsim_autopilot.LIMITED_STEPS,)
 TRIM = ("fcs/throttle-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm", "fcs/elevator-cmd-norm", "attitude/theta-rad")
 
@@ -61,6 +60,15 @@ class JSBSimModel:
     name: str
     aircraft_dir: Path | None = None  # None: bundled with the jsbsim package
     engine_dir: Path | None = None
+
+    @property
+    def aircraft_path(self) -> Path:
+        """The folder holding ``<name>/<name>.xml``."""
+        return Path(self.aircraft_dir or Path(jsbsim.get_default_root_dir()) / "aircraft")
+
+    @property
+    def engine_path(self) -> Path:
+        return Path(self.engine_dir or Path(jsbsim.get_default_root_dir()) / "engine")
 
 
 @dataclass(frozen=True)
@@ -118,14 +126,9 @@ def _new_fdm(model: JSBSimModel, dt_s: float):
     root = jsbsim.get_default_root_dir()
     fdm = jsbsim.FGFDMExec(root)
     fdm.set_debug_level(0)
-    if model.aircraft_dir is None:
-        loaded = fdm.load_model(model.name)
-    else:
-        engine = str(model.engine_dir) if model.engine_dir else os.path.join(root, "engine")
-        loaded = fdm.load_model_with_paths(model.name, str(model.aircraft_dir), engine, os.path.join(root, "systems"))
+    loaded = fdm.load_model_with_paths(model.name, str(model.aircraft_path), str(model.engine_path), os.path.join(root, "systems"))
     if not loaded:  # JSBSim reports a missing or broken model by returning False
-        where = model.aircraft_dir or os.path.join(root, "aircraft")
-        raise ValueError(f"JSBSim could not load model {model.name!r} from {where}")
+        raise ValueError(f"JSBSim could not load model {model.name!r} from {model.aircraft_path}")
     for k in range(8):  # bundled models write JSBout*.csv into the working directory
         try:
             fdm.set_output_filename(k, os.devnull)
@@ -160,7 +163,7 @@ class JSBSimFleet:
             except ValueError as exc:
                 raise SetupError(agent, str(exc)) from None
             pm = fdm.get_property_manager()
-            missing = [p for p in READ + WRITE + TRIM + (AUTOPILOT_READ if autopilot else ()) if not pm.hasNode(p)]
+            missing = [p for p in READ + TRIM + (AUTOPILOT_READ if autopilot else ()) if not pm.hasNode(p)]
             if missing:
                 raise SetupError(agent, f"model {models[k].name} lacks properties {', '.join(missing)}")
             fdm["ic/lat-geod-deg"] = float(lat[k])
@@ -184,11 +187,10 @@ class JSBSimFleet:
             self.fdms.append(fdm)
         trims = np.array(trims)
         self.trim = Trim(*(trims[:, c].copy() for c in range(trims.shape[1])))
-        managers = [f.get_property_manager() for f in self.fdms]
+        self._managers = [f.get_property_manager() for f in self.fdms]
         self._columns = READ + (AUTOPILOT_READ if autopilot else ())
         # bound methods, per aircraft: a comprehension reads the whole fleet
-        self._getters_of = [tuple(pm.get_node(p).get_double_value for p in self._columns) for pm in managers]
-        self._setters = [tuple(pm.get_node(p).set_double_value for p in WRITE) for pm in managers]  # per aircraft
+        self._getters_of = [tuple(pm.get_node(p).get_double_value for p in self._columns) for pm in self._managers]
         self._command_setters = []  # per aircraft, once engaged
         self._runs = [f.run for f in self.fdms]
         self.raw = None
@@ -255,7 +257,7 @@ class JSBSimFleet:
             r_rad_s=r,
             turn_rate_rad_s=-heading_rate(q, r, phi, theta),  # paper frame: u = -psi'
             load_factor=raw[:, 15],
-            bank_limited_steps=raw[:, 16].astype(np.int64) if self.autopilot else None,
+            bank_limited_steps=raw[:, len(READ)].astype(np.int64) if self.autopilot else None,
         )
 
     def engage_autopilot(self, gains, altitude_ref_m, frames_per_step: int):
@@ -264,18 +266,26 @@ class JSBSimFleet:
         ``altitude_ref_m``."""
         if not self.autopilot:
             raise RuntimeError("this fleet was built without the autopilot system")
-        altitude_ref_m = np.broadcast_to(np.asarray(altitude_ref_m, dtype=float), (len(self.fdms),))
-        for k, fdm in enumerate(self.fdms):
-            jsbsim_autopilot.engage(fdm, gains, self.trim, k, len(self.fdms), altitude_ref_m[k], frames_per_step, self.dt_s)
-        managers = [f.get_property_manager() for f in self.fdms]
-        self._command_setters = [tuple(pm.get_node(p).set_double_value for p in jsbsim_autopilot.COMMAND) for pm in managers]
+        gains_of, trim_of = self._per_aircraft(gains), self._per_aircraft(self.trim)
+        for fdm, g, t, h in zip(self.fdms, gains_of, trim_of, self._per_aircraft(altitude_ref_m)):
+            jsbsim_autopilot.engage(fdm, g, t, h, frames_per_step, self.dt_s)
+        self._command_setters = [tuple(pm.get_node(p).set_double_value for p in jsbsim_autopilot.COMMAND) for pm in self._managers]
+
+    def _per_aircraft(self, values):
+        """A scalar or per-aircraft array as one float per aircraft; a dataclass of them as
+        one ``{field: float}`` per aircraft."""
+        n = len(self.fdms)
+        if dataclasses.is_dataclass(values):
+            columns = {f.name: self._per_aircraft(getattr(values, f.name)) for f in dataclasses.fields(values)}
+            return [{name: column[k] for name, column in columns.items()} for k in range(n)]
+        return np.broadcast_to(np.asarray(values, dtype=float), (n,)).tolist()
 
     def _require_engaged(self):
         if not self._command_setters:
             raise RuntimeError("the autopilots take commands only once engaged (engage_autopilot)")
 
     def set_altitude_ref(self, altitude_ref_m):
-        for fdm, h in zip(self.fdms, np.broadcast_to(np.asarray(altitude_ref_m, dtype=float), (len(self.fdms),)).tolist()):
+        for fdm, h in zip(self.fdms, self._per_aircraft(altitude_ref_m)):
             fdm[jsbsim_autopilot.ALTITUDE_REF] = h
 
     def command(self, u_rad_s, v_mps):
@@ -284,12 +294,6 @@ class JSBSimFleet:
         for (set_u, set_v), u, v in zip(self._command_setters, np.asarray(u_rad_s, dtype=float).tolist(), np.asarray(v_mps, dtype=float).tolist()):
             set_u(u)
             set_v(v)
-
-    def write(self, aileron, elevator, rudder, throttle):
-        values = np.stack((aileron, elevator, rudder, throttle), axis=1).tolist()
-        for setters, row in zip(self._setters, values):
-            for setter, value in zip(setters, row):
-                setter(value)
 
     def step(self, n_ticks: int = 1):
         """Advance every aircraft ``n_ticks`` FDM steps.

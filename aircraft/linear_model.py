@@ -113,7 +113,7 @@ def thrust_lag_s(model: JSBSimModel, point: DesignPoint, dt_s: float) -> float:
     if not fdm.get_property_manager().hasNode(THRUST):
         raise ValueError(f"model {model.name} has no {THRUST}: cannot identify its powerplant lag")
     thrust0 = fdm[THRUST]
-    fleet.write(trim.aileron, trim.elevator, trim.rudder, trim.throttle + THROTTLE_STEP)
+    fdm["fcs/throttle-cmd-norm"] = float(trim.throttle[0]) + THROTTLE_STEP  # the other controls hold their trim
     n = round(LAG_FIT_S / dt_s)
     t = np.arange(1, n + 1) * dt_s
     thrust = np.empty(n)

@@ -88,6 +88,11 @@ class Surfaces:
     bank_limited: np.ndarray  # the bank or bank-rate limit cut the demanded bank
 
 
+def guarded_airspeed(airspeed_mps):
+    """The airspeed the loops divide by: at least 1 m/s (a stalled aircraft is caught elsewhere)."""
+    return np.maximum(airspeed_mps, 1.0)
+
+
 def heading_rate(q_rad_s, r_rad_s, bank_rad, pitch_rad):
     """psi' from body rates and attitude (Euler kinematics), rad/s clockwise."""
     return (q_rad_s * np.sin(bank_rad) + r_rad_s * np.cos(bank_rad)) / np.cos(pitch_rad)
@@ -149,7 +154,7 @@ def surfaces_from(bank_c, pitch_dev, v_cmd, meas, V, state: AutopilotState, gain
 
 def autopilot_step(state: AutopilotState, gains: AutopilotGains, trim, u_cmd, v_cmd, altitude_ref_m, meas, dt_s):
     """One autopilot step on ``meas`` (:class:`Measurements`)."""
-    V = np.maximum(meas.airspeed_mps, 1.0)  # guards the divisions; a stalled aircraft is caught elsewhere
+    V = guarded_airspeed(meas.airspeed_mps)
     bank_c, turn_i, bank_limited = bank_from_turn_rate(u_cmd, meas, V, state, gains, dt_s)
     pitch_dev, alt_i = pitch_from_altitude(altitude_ref_m, meas, state, gains, dt_s)
     aileron, elevator, rudder, throttle, roll_i, v_i = surfaces_from(bank_c, pitch_dev, v_cmd, meas, V, state, gains, trim, dt_s)

@@ -30,7 +30,7 @@ def as_float_arrays(instance) -> None:
 def require(instance, name: str, ok, expected: str) -> None:
     """Raise ParameterError unless ``ok`` holds for every agent."""
     if not np.all(ok):
-        value = getattr(instance, name)
+        value = np.asarray(getattr(instance, name))  # array fields, or scalars (SensorErrors)
         shown = value.item() if value.ndim == 0 else value.tolist()
         raise ParameterError(name, shown, expected)
 

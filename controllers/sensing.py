@@ -76,9 +76,9 @@ class SensorErrors:
     seed: int = 0
 
     def __post_init__(self):
-        require(self, "range_noise_m", np.asarray(self.range_noise_m) >= 0, "a standard deviation >= 0 m")
-        require(self, "bearing_noise_rad", np.asarray(self.bearing_noise_rad) >= 0, "a standard deviation >= 0 rad")
-        require(self, "dropout_probability", (np.asarray(self.dropout_probability) >= 0) & (np.asarray(self.dropout_probability) < 1), "a probability in [0, 1)")
+        require(self, "range_noise_m", self.range_noise_m >= 0, "a standard deviation >= 0 m")
+        require(self, "bearing_noise_rad", self.bearing_noise_rad >= 0, "a standard deviation >= 0 rad")
+        require(self, "dropout_probability", 0 <= self.dropout_probability < 1, "a probability in [0, 1)")
 
     @property
     def perfect(self) -> bool:

@@ -2,7 +2,7 @@
 
 ``harness baseline update`` flies every shipped scenario (``scenarios/*.toml``)
 in the unicycle and 6-DOF worlds and records, per scenario and mode, the
-minimum margin, the intrusions, arrival and every pair's margin in
+run's status, minimum margin, intrusions and arrival in
 ``tests/baselines/<scenario>.json``. ``harness baseline check`` flies them
 again (with any ``--set`` overrides, to try a change) and fails when:
 

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from harness.encounters import random_airspace
-from harness.scaling import cruise_altitude_m, physical_scenario
+from harness.scaling import physical_scenario
 from harness.scenario import fleet_of, scenario_from_table
 from harness.simulation import simulate
 from harness.worlds import SixDofWorld
@@ -76,7 +76,6 @@ def bench_6dof(sizes=(1, 10, 50), aircraft: str = "c172p", duration_s: float = 3
     out(f"6-DOF benchmark: {aircraft}, {duration_s:g} s simulated per run, FDM 120 Hz, law 20 Hz, best of {repeats}")
     out(f"{'aircraft':>8}  {'bare s':>7}  {'harness s':>9}  {'ratio':>5}  {'bare us/ac-tick':>15}  "
         f"{'autopilot':>9}  {'state I/O':>9}  {'law+metrics':>11}  (shares of bare)")
-    rows = []
     for n in sizes:
         scenario = bench_scenario(n, aircraft, duration_s)
         times = {"bare": [], "autopilot": [], "io": [], "harness": []}
@@ -86,12 +85,10 @@ def bench_6dof(sizes=(1, 10, 50), aircraft: str = "c172p", duration_s: float = 3
             times["io"].append(world_seconds(scenario, io=True))
             times["harness"].append(harness_seconds(scenario))
         b, ap, io, h = (min(times[k]) for k in ("bare", "autopilot", "io", "harness"))
-        rows.append((n, b, h))
         out(
             f"{n:>8}  {b:>7.3f}  {h:>9.3f}  {h / b:>5.2f}  {b / scenario.n_ticks / n * 1e6:>15.2f}  "
             f"{(ap - b) / b:>+9.2f}  {(io - ap) / b:>+9.2f}  {(h - io) / b:>+11.2f}"
         )
-    return rows
 
 
 def bench_record(n_aircraft: int = 10, aircraft: str = "aerosonde", duration_s: float = 300.0, repeats: int = 2, out=print):
@@ -99,11 +96,10 @@ def bench_record(n_aircraft: int = 10, aircraft: str = "aerosonde", duration_s: 
     import tempfile
     from pathlib import Path
 
-    from harness.recording import Recording, WorldRecorder
+    from harness.recording import Recording
+    from harness.run import record_every_ticks, world_recorder
 
     scenario = bench_scenario(n_aircraft, aircraft, duration_s)
-    fleet = fleet_of(scenario)
-    altitude = cruise_altitude_m(scenario)
     plain, recorded, size = [], [], 0
     for _ in range(repeats):
         started = time.perf_counter()
@@ -111,8 +107,8 @@ def bench_record(n_aircraft: int = 10, aircraft: str = "aerosonde", duration_s: 
         plain.append(time.perf_counter() - started)
         with tempfile.TemporaryDirectory() as tmp:
             started = time.perf_counter()
-            recording = Recording(Path(tmp), scenario, "6dof", scenario.law_every_ticks)
-            simulate(scenario, "6dof", recorder=WorldRecorder(recording, scenario, fleet, altitude_m=altitude))
+            recording = Recording(Path(tmp), scenario, "6dof", record_every_ticks(scenario, None))
+            simulate(scenario, "6dof", recorder=world_recorder(recording, scenario))
             recording.close()
             recorded.append(time.perf_counter() - started)
             size = (Path(tmp) / "recording.rrd").stat().st_size
@@ -127,16 +123,15 @@ def bench_record(n_aircraft: int = 10, aircraft: str = "aerosonde", duration_s: 
 
 def bench_sweep(runs: int = 8, workers: int = 2, base: str = "scenarios/paper_five_crossing.toml", out=print):
     """Parallel efficiency of a campaign of 6-DOF runs: the same runs on 1 and on ``workers`` processes."""
-    import hashlib
     import tempfile
     from pathlib import Path
 
-    from harness.sweep import Campaign, LocalExecutor, run_campaign
+    from harness.sweep import Campaign, LocalExecutor, digest, run_campaign
 
     path = Path(base).resolve()
     campaign = Campaign(
         name="bench", description="", base=path, mode="6dof", seed=1, seeds=runs, fixed=(), keys=(),
-        design="single", points=((),), base_digest=hashlib.sha256(path.read_bytes()).hexdigest()[:16],
+        design="single", points=((),), base_digest=digest(path.read_bytes()),
     )
     out(f"sweep benchmark: {runs} x {path.stem} in 6-DOF, on 1 and on {workers} local processes")
     times = {}

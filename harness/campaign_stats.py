@@ -21,8 +21,7 @@ def upper_bound(k: int, n: int, confidence: float = CONFIDENCE) -> float:
 
 
 def _numbers(values):
-    a = np.array([v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))], dtype=float)
-    return a
+    return np.array([v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))], dtype=float)
 
 
 def aggregate(rows: list[dict], keys: tuple[str, ...]) -> list[dict]:

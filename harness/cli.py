@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from harness.scenario import load_scenario
-from harness.simulation import MODES
+from harness.simulation import MODES, WORLD_MODES
 from harness.schema import ABSENT, ConfigError, Problem
 
 EXIT_OK, EXIT_EXPECT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -47,6 +47,11 @@ def _terminate(signum, frame):
     raise SystemExit(128 + signum)
 
 
+def _interrupted_status(exc) -> int:
+    """Exit status of a run stopped by SIGTERM (128 + 15) or SIGINT (130)."""
+    return exc.code if isinstance(exc, SystemExit) and isinstance(exc.code, int) else 130
+
+
 def cmd_run(args) -> int:
     from harness.run import run_scenario
     from harness.files import write_json_atomic
@@ -63,7 +68,7 @@ def cmd_run(args) -> int:
     except (KeyboardInterrupt, SystemExit) as exc:
         kept = f"; {out_dir / 'recording.interrupted.rrd'} is closed and complete up to the interruption" if record_dir else ""
         print(f"\nharness: interrupted; no summary written{kept}", file=sys.stderr)
-        return exc.code if isinstance(exc, SystemExit) and isinstance(exc.code, int) else 130
+        return _interrupted_status(exc)
     if progress is not None:
         progress(1.0)
     write_json_atomic(out_dir / "summary.json", summary)
@@ -133,12 +138,13 @@ def cmd_reference(args) -> int:
 def cmd_bench(args) -> int:
     from harness.bench import bench_6dof, bench_record, bench_sweep
 
+    duration = {} if args.duration is None else {"duration_s": args.duration}  # else each benchmark's own
     if args.what == "record":
-        bench_record(aircraft=args.aircraft, duration_s=args.duration or 300.0, repeats=args.repeats)
+        bench_record(aircraft=args.aircraft, repeats=args.repeats, **duration)
     elif args.what == "sweep":
         bench_sweep(runs=args.runs, workers=args.workers)
     else:
-        bench_6dof(sizes=args.sizes, aircraft=args.aircraft, duration_s=args.duration or 30.0, repeats=args.repeats)
+        bench_6dof(sizes=args.sizes, aircraft=args.aircraft, repeats=args.repeats, **duration)
     return EXIT_OK
 
 
@@ -230,7 +236,7 @@ def cmd_sweep(args) -> int:
         print(f"\nharness sweep: {why}; {done} finished runs are kept in {out_dir / 'runs'}: run the same command to resume", file=sys.stderr)
         if isinstance(exc, CampaignAborted):
             return EXIT_EXPECT_FAILED
-        return exc.code if isinstance(exc, SystemExit) and isinstance(exc.code, int) else 130
+        return _interrupted_status(exc)
     points = aggregate(rows, campaign.keys)
     write_tables(campaign, rows, points, out_dir)
     plots = write_plots(campaign, rows, points, out_dir)
@@ -341,7 +347,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     base = sub.add_parser("baseline", help="record (update) or check the separation margins of every shipped scenario")
     base.add_argument("action", choices=("update", "check"))
-    base.add_argument("--mode", action="append", choices=("unicycle", "6dof"), help="only this mode (repeatable; default both)")
+    base.add_argument("--mode", action="append", choices=WORLD_MODES, help="only this mode (repeatable; default both)")
     base.add_argument("--scenario", action="append", metavar="NAME", help="only this shipped scenario (repeatable)")
     base.add_argument("--set", action="append", metavar="KEY=VALUE", help="check: fly every scenario with this override, e.g. law.Ra_m=2")
     base.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")

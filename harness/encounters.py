@@ -16,7 +16,8 @@ Geometry in scenario units (the paper's, by default), east-north:
 
 ``miss_m`` offsets the second track sideways at the meeting point;
 ``jitter_m`` and ``heading_jitter_deg`` shift every start by seeded normal
-noise (Monte Carlo over one geometry).
+noise (Monte Carlo over one geometry; ``random_airspace`` is random already
+and ignores them).
 
 ``random_airspace`` places N agents in a square arena with collision-free,
 well-separated starts (surface distance >= ``min_start_gap_m``, by default the

@@ -32,7 +32,7 @@ from controllers.autopilot import G_MPS2, AutopilotGains
 from harness.gain_design import dutch_roll
 from harness.loops import Margins, bandwidth_rad_s, closed_loop, controller_blocks, loop_transfer, margins, sampled_plant
 from harness.profiles import Profile
-from harness.scenario import Law, agent_default
+from harness.scenario import Law, Simulation, SixDof, agent_default, default_of
 
 MIN_GAIN_MARGIN_DB = 6.0  # MIL-F-9490D's floor for loops below the first aeroelastic mode
 MIN_PHASE_MARGIN_DEG = 45.0  # idem
@@ -45,8 +45,9 @@ LAW_SEPARATION = 5.0  # closed turn-rate bandwidth / the law's bandwidth (see th
 # of 20 % to 100 %, and from a missing lag (measured: without the powerplant
 # lag the speed steps differ by 14-19 % on the Aerosonde, 16-30 % on the c172p).
 STEP_AGREEMENT = 0.15
-AUTOPILOT_RATE_HZ = 40
-FDM_RATE_HZ = 120
+# the rates a run flies by default
+AUTOPILOT_RATE_HZ = default_of(SixDof, "autopilot_rate_hz")
+FDM_RATE_HZ = default_of(Simulation, "tick_rate_hz")
 STEP_AT_S = 1.0
 STEP_WINDOW_S = 40.0
 
@@ -201,32 +202,46 @@ def linear_step(T: ct.StateSpace, size: float, t_s: np.ndarray) -> np.ndarray:
     return np.asarray(ct.forced_response(T, t_s, u).outputs).ravel()
 
 
-def nonlinear_step(profile: Profile, gains: AutopilotGains, point: DesignPoint, command: str, output: str, size: float, t_s: np.ndarray):
-    """The step response of the trimmed JSBSim aircraft under its autopilot system, at each autopilot sample.
+def nonlinear_steps(profile: Profile, gains: AutopilotGains, point: DesignPoint, sizes: dict, t_s: np.ndarray) -> dict:
+    """Each of ``STEPS`` (name -> size) flown on the trimmed JSBSim aircraft under its
+    autopilot system, at each autopilot sample.
 
     Taken as the difference between a flight with the step and one without:
     a trim is steady only to JSBSim's trim tolerance, and the slow drift it
-    leaves is the same in both flights (superposition holds for small signals)."""
-    return _fly(profile, gains, point, command, output, size, t_s) - _fly(profile, gains, point, command, output, 0.0, t_s)
+    leaves is the same in both flights (superposition holds for small signals).
+    The flight without a step is the same for every step, so it is flown once."""
+    unstepped = _fly(profile, gains, point, None, 0.0, t_s)
+    return {
+        name: _fly(profile, gains, point, command, sizes[name], t_s)[output] - unstepped[output]
+        for name, command, output, _ in STEPS
+    }
 
 
-def _fly(profile: Profile, gains: AutopilotGains, point: DesignPoint, command: str, output: str, size: float, t_s: np.ndarray):
+def _fly(profile: Profile, gains: AutopilotGains, point: DesignPoint, command: str | None, size: float, t_s: np.ndarray) -> dict:
+    """Every step output (name -> deviation from trim) of one flight stepping ``command`` by ``size``."""
     ap_every = FDM_RATE_HZ // AUTOPILOT_RATE_HZ
     fleet = trimmed_fleet(profile.jsbsim_model(), point, 1.0 / FDM_RATE_HZ)
     state = fleet.read()
     ref = {"u_cmd": 0.0, "v_cmd": point.speed_mps, "altitude_ref_m": float(state.altitude_m[0])}
     fleet.engage_autopilot(gains, ref["altitude_ref_m"], ap_every)
-    y0 = float(getattr(state, output)[0])
-    out = np.empty(len(t_s))
+    outputs = [output for _, _, output, _ in STEPS]
+    y0 = {y: float(getattr(state, y)[0]) for y in outputs}
+    out = {y: np.empty(len(t_s)) for y in outputs}
+    stepped = None
     for k, t in enumerate(t_s):
-        cmd = dict(ref)
-        if t >= STEP_AT_S - 1e-9:
-            cmd[command] += size
-        fleet.command([cmd["u_cmd"]], [cmd["v_cmd"]])
-        fleet.set_altitude_ref([cmd["altitude_ref_m"]])
+        now = command is not None and t >= STEP_AT_S - 1e-9
+        if now is not stepped:  # the command changes once, at the step
+            cmd = dict(ref)
+            if now:
+                cmd[command] += size
+            fleet.command([cmd["u_cmd"]], [cmd["v_cmd"]])
+            fleet.set_altitude_ref([cmd["altitude_ref_m"]])
+            stepped = now
         # sampled where the linear loop is: in the frame the autopilot runs in, before its command acts
         fleet.step(1)
-        out[k] = float(getattr(fleet.read(), output)[0]) - y0
+        state = fleet.read()
+        for y in outputs:
+            out[y][k] = float(getattr(state, y)[0]) - y0[y]
         fleet.step(ap_every - 1)
     return out
 
@@ -260,11 +275,11 @@ def analyse_point(profile: Profile, gains: AutopilotGains, point: DesignPoint) -
     turn_bw = next(lp.bandwidth_rad_s for lp in loops if lp.loop == "turn rate")
     law = LawCheck(max(K, avoid_rate), K, avoid_rate, turn_bw, avoid_turn, profile.turn_rate_limit_rad_s(point.speed_mps))
 
-    steps = []
-    for name, command, output, size_of in STEPS:
-        size = size_of(profile)
-        T = closed_loop(plant, blocks, [command], [output])
-        steps.append(StepComparison(name, size, t_s, linear_step(T, size, t_s), nonlinear_step(profile, gains, point, command, output, size, t_s)))
+    # each step's closed loop is its loop's, above
+    closed_of = {lp.loop: lp.T for lp in loops}
+    sizes = {name: size_of(profile) for name, _, _, size_of in STEPS}
+    flown = nonlinear_steps(profile, gains, point, sizes, t_s)
+    steps = [StepComparison(name, sizes[name], t_s, linear_step(closed_of[name], sizes[name], t_s), flown[name]) for name, _, _, _ in STEPS]
     return PointResult(point, model, max_pole, tuple(loops), float(dutch), law, tuple(steps))
 
 

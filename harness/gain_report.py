@@ -6,9 +6,11 @@ import control as ct
 import numpy as np
 
 from harness.files import save_figure, write_text_atomic
-from harness.gain_analysis import LAW_SEPARATION, MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, STEP_AGREEMENT, GainAnalysis
+from harness.gain_analysis import (
+    AUTOPILOT_RATE_HZ, FDM_RATE_HZ, LAW_SEPARATION, MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, STEP_AGREEMENT, STEP_WINDOW_S, GainAnalysis,
+)
 from harness.gain_design import DesignResult
-from harness.loops import frequency_grid
+from harness.loops import frequency_grid, frequency_response
 from harness.profiles import Gains
 from harness.tables import cell, text_table
 
@@ -93,7 +95,7 @@ def write_report(analysis: GainAnalysis, design: DesignResult | None, out_dir: P
         for p in a.points:
             lp = next(x for x in p.loops if x.loop == name)
             w = frequency_grid(lp.L.dt, 1e-2, 800)
-            h = np.asarray(lp.L(np.exp(1j * w * lp.L.dt))).ravel()
+            h = frequency_response(lp.L, w)
             axes[0, j].semilogx(w, 20 * np.log10(np.abs(h)), label=f"{p.point.speed_mps:g} m/s")
             axes[1, j].semilogx(w, np.degrees(np.unwrap(np.angle(h))))
         axes[0, j].axhline(0, color="k", lw=0.6)
@@ -113,7 +115,7 @@ def write_report(analysis: GainAnalysis, design: DesignResult | None, out_dir: P
     for j, name in enumerate(closed):
         for p in a.points:
             lp = next(x for x in p.loops if x.loop == name)
-            t = np.arange(0.0, 40.0, lp.T.dt)
+            t = np.arange(0.0, STEP_WINDOW_S, lp.T.dt)
             r = ct.step_response(lp.T, t)
             axes[j].plot(r.time, np.asarray(r.outputs).ravel(), label=f"{p.point.speed_mps:g} m/s")
         axes[j].set_title(f"{name}: unit step")
@@ -142,7 +144,7 @@ def write_report(analysis: GainAnalysis, design: DesignResult | None, out_dir: P
         "",
         f"Result: **{'PASS' if a.passed else 'FAIL'}**. Design points: "
         + ", ".join(f"{p.point.speed_mps:g} m/s" for p in a.points)
-        + f" at {cruise.point.altitude_m:g} m. Autopilot 40 Hz, FDM 120 Hz.",
+        + f" at {cruise.point.altitude_m:g} m. Autopilot {AUTOPILOT_RATE_HZ} Hz, FDM {FDM_RATE_HZ} Hz.",
         "",
         f"Requirements: gain margin >= {MIN_GAIN_MARGIN_DB:g} dB (and <= -{MIN_GAIN_MARGIN_DB:g} dB where the loop is only conditionally stable), "
         f"phase margin >= {MIN_PHASE_MARGIN_DEG:g} deg at every loop's break point with all other loops closed; closed loop stable; "

@@ -23,7 +23,9 @@ import numpy as np
 import scipy.linalg
 
 from aircraft.linear_model import LinearModel
-from controllers.autopilot import AutopilotGains, AutopilotState, Measurements, bank_from_turn_rate, heading_rate, pitch_from_altitude, surfaces_from
+from controllers.autopilot import (
+    AutopilotGains, AutopilotState, Measurements, bank_from_turn_rate, guarded_airspeed, heading_rate, pitch_from_altitude, surfaces_from,
+)
 from aircraft.jsbsim_fleet import Trim
 
 MEASURED = tuple(Measurements.__dataclass_fields__)
@@ -81,7 +83,7 @@ def controller_blocks(model: LinearModel, gains: AutopilotGains, dt_s: float) ->
     def turn(x, u):
         u_cmd, bank, pitch, q, r, V = u
         meas = _meas(t, bank_rad=bank, pitch_rad=pitch, q_rad_s=q, r_rad_s=r, airspeed_mps=V)
-        bank_c, turn_i, _ = bank_from_turn_rate(u_cmd, meas, np.maximum(V, 1.0), state(turn_integral=x[0]), gains, dt_s)
+        bank_c, turn_i, _ = bank_from_turn_rate(u_cmd, meas, guarded_airspeed(V), state(turn_integral=x[0]), gains, dt_s)
         return turn_i[None], (bank_c - t["bank_rad"])[None]
 
     def altitude(x, u):
@@ -94,7 +96,7 @@ def controller_blocks(model: LinearModel, gains: AutopilotGains, dt_s: float) ->
         bank_c, pitch_dev, v_cmd, bank, pitch, V, p, q, r = u
         meas = _meas(t, bank_rad=bank, pitch_rad=pitch, airspeed_mps=V, p_rad_s=p, q_rad_s=q, r_rad_s=r)
         st = state(roll_integral=x[0], airspeed_integral=x[1])
-        a, e, rd, th, roll_i, v_i = surfaces_from(t["bank_rad"] + bank_c, pitch_dev, t["airspeed_mps"] + v_cmd, meas, np.maximum(V, 1.0), st, gains, trim, dt_s)
+        a, e, rd, th, roll_i, v_i = surfaces_from(t["bank_rad"] + bank_c, pitch_dev, t["airspeed_mps"] + v_cmd, meas, guarded_airspeed(V), st, gains, trim, dt_s)
         return np.stack([roll_i, v_i]), np.stack([a - t["aileron"], e - t["elevator"], rd - t["rudder"], th - t["throttle"]])
 
     def turn_rate(x, u):
@@ -124,39 +126,20 @@ def _ss(A, B, C, D, inputs, outputs, dt_s, name):
     return ct.ss(A, B, C, D, dt_s, inputs=inputs, outputs=outputs, states=[f"{name}.x{k}" for k in range(nx)], name=name)
 
 
-def sampled_plant(model: LinearModel, dt_s: float, delay_s: float = 0.0) -> ct.StateSpace:
+def sampled_plant(model: LinearModel, dt_s: float) -> ct.StateSpace:
     """The aircraft's linear model under a zero-order hold at the autopilot rate.
 
     The autopilot system runs inside the FDM after the motion is integrated
-    and its commands act in the same frame's forces: a hold without delay.
-    A controller outside the FDM acts one FDM step late (JSBSim integrates
-    the motion before it recomputes the forces); ``delay_s`` models such a
-    late hold exactly (Astrom & Wittenmark, Computer-Controlled Systems,
-    sec. 2.3):
-
-        x[k+1] = Phi x[k] + Gamma1 u[k] + Gamma0 u[k-1]
-
-    with the previous input as extra states ``<input>_held``."""
+    and its commands act in the same frame's forces: a hold without delay
+    (a controller outside the FDM would act one FDM step late, JSBSim
+    integrating the motion before it recomputes the forces)."""
     plant = model.system(name="aircraft")
     A, B = plant.A, plant.B
     n, m = B.shape
-
-    def hold(t):  # (e^{At}, integral_0^t e^{As} ds B), from one matrix exponential
-        M = scipy.linalg.expm(np.block([[A, B], [np.zeros((m, n + m))]]) * t)
-        return M[:n, :n], M[:n, n:]
-
-    Phi, Gamma = hold(dt_s)
-    labels = {"inputs": plant.input_labels, "outputs": plant.output_labels, "name": "aircraft"}
-    if delay_s == 0.0:
-        return ct.ss(Phi, Gamma, np.eye(n), np.zeros((n, m)), dt_s, states=plant.state_labels, **labels)
-    late, Psi_late = hold(dt_s - delay_s)
-    _, Psi_delay = hold(delay_s)
-    Gamma1, Gamma0 = Psi_late, late @ Psi_delay
-    Ad = np.block([[Phi, Gamma0], [np.zeros((m, n + m))]])
-    Bd = np.vstack([Gamma1, np.eye(m)])
-    Cd = np.hstack([np.eye(n), np.zeros((n, m))])
-    states = list(plant.state_labels) + [f"{u}_held" for u in plant.input_labels]
-    return ct.ss(Ad, Bd, Cd, np.zeros((n, m)), dt_s, states=states, **labels)
+    # (e^{A dt}, integral_0^dt e^{As} ds B), from one matrix exponential
+    M = scipy.linalg.expm(np.block([[A, B], [np.zeros((m, n + m))]]) * dt_s)
+    return ct.ss(M[:n, :n], M[:n, n:], np.eye(n), np.zeros((n, m)), dt_s,
+                 inputs=plant.input_labels, outputs=plant.output_labels, states=plant.state_labels, name="aircraft")
 
 
 def _renamed(sys: ct.StateSpace, outputs: dict) -> ct.StateSpace:
@@ -184,9 +167,9 @@ def closed_loop(plant, blocks: ControllerBlocks, inputs, outputs, broken=(), rem
         return ct.interconnect(parts, inplist=list(inputs), outlist=list(outputs), inputs=list(inputs), outputs=list(outputs))
 
 
-def loop_transfer(plant, blocks, signal: str, removed=()):
+def loop_transfer(plant, blocks, signal: str):
     """L at ``signal`` with all other loops closed: the return ratio, negative-feedback convention."""
-    G = closed_loop(plant, blocks, [signal], [f"{signal}_return"], broken=(signal,), removed=removed)
+    G = closed_loop(plant, blocks, [signal], [f"{signal}_return"], broken=(signal,))
     return -G
 
 
@@ -206,6 +189,11 @@ class Margins:
     phase_crossover_rad_s: float
 
 
+def frequency_response(sys: ct.StateSpace, w_rad_s: np.ndarray) -> np.ndarray:
+    """The discrete SISO system's response on the unit circle at ``w_rad_s``."""
+    return np.asarray(sys(np.exp(1j * w_rad_s * sys.dt))).ravel()
+
+
 def frequency_grid(dt_s: float, lowest_rad_s: float = 1e-4, points: int = 6000):
     return np.logspace(np.log10(lowest_rad_s), np.log10(0.999 * np.pi / dt_s), points)
 
@@ -218,7 +206,7 @@ def margins(L: ct.StateSpace) -> Margins:
     crossings that the frequency response does not have (a 1 deg phase
     margin on a loop whose phase stays near -90 deg)."""
     w = frequency_grid(L.dt)
-    response = np.asarray(L(np.exp(1j * w * L.dt))).ravel()
+    response = frequency_response(L, w)
     mag_db = 20 * np.log10(np.abs(response))
     phase = np.degrees(np.unwrap(np.angle(response)))
 
@@ -254,7 +242,7 @@ def margins(L: ct.StateSpace) -> Margins:
 def bandwidth_rad_s(T: ct.StateSpace) -> float:
     """Lowest frequency where |T| falls 3 dB below its DC value (nan if it never does)."""
     w = frequency_grid(T.dt)
-    mag = np.abs(np.asarray(T(np.exp(1j * w * T.dt))).ravel())
+    mag = np.abs(frequency_response(T, w))
     dc = abs(complex(T.dcgain()))
     below = np.nonzero(mag < dc / np.sqrt(2.0))[0]
     if not len(below) or below[0] == 0:

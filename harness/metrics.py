@@ -38,6 +38,7 @@ class SeparationMonitor:
         self._diagnosis: dict[int, dict] = {}
         # the kernel's outputs: distances, entering and started (positions in the observed
         # pairs), ended (pair numbers)
+        self._no_3d = np.zeros((self.n, 3))  # the kernel's 3-D argument where there is none (unicycles)
         self._buffers = (np.empty(n_pairs), np.empty(n_pairs, dtype=np.int64), np.empty(n_pairs, dtype=np.int64), np.empty(n_pairs, dtype=np.int64))
         self.intrusions: list[dict] = []
         self.events: list[tuple] = []  # (tick, "start" | "end", (id_a, id_b), distance_m), drained by a recorder  # closed episodes, in the order they ended
@@ -54,7 +55,7 @@ class SeparationMonitor:
         k = pair_index(i, j, self.n)
         has_3d = q3 is not None  # reported only: sampled, not interpolated
         if not has_3d:
-            q3 = np.zeros((self.n, 3))
+            q3 = self._no_3d
         buf = self._buffers
         if k.shape[0] > buf[0].shape[0]:  # the kernel writes unchecked: never more pairs than there are
             raise ValueError(f"{k.shape[0]} pairs observed among {self.n} agents: pairs must be distinct")

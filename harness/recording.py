@@ -46,6 +46,11 @@ def sim_time(tick, dt_s: float):
     return np.rint(np.asarray(tick, dtype=np.float64) * (dt_s * 1e9)).astype("timedelta64[ns]")
 
 
+def time_columns(ticks, dt_s: float):
+    """The two timelines of every sent column: sim_time and tick."""
+    return [rr.TimeColumn("sim_time", duration=sim_time(ticks, dt_s)), rr.TimeColumn("tick", sequence=ticks)]
+
+
 def quaternion_xyzw(yaw_rad, pitch_rad, roll_rad):
     """Body (x forward, y left, z up) to ENU: R = Rz(yaw) Ry(-pitch) Rx(roll).
 
@@ -95,16 +100,15 @@ class Recording:
         # send_properties=False: no wall-clock start time in the file (the name is sent below)
         self.stream = rr.RecordingStream(APP_ID, recording_id=f"{scenario.name}-{mode}-seed{scenario.seed}", send_properties=False)
         self.stream.set_log_time_enabled(False)  # sim_time and tick only: no wall-clock timeline
-        self.stream.save(str(self.partial_path), default_blueprint=self._blueprint(scenario, mode))
+        self.stream.save(str(self.partial_path), default_blueprint=self._blueprint(mode))
         self.stream.send_recording_name(f"{scenario.name} ({mode})")
         self.stream.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.event(0, f"run started: {scenario.name}, mode {mode}, seed {scenario.seed}")
-        self.closed = False
         self.worlds: list = []  # WorldRecorders writing to this recording
 
     # -- blueprint ---------------------------------------------------------
     @staticmethod
-    def _blueprint(scenario, mode):
+    def _blueprint(mode):
         """The default layout: 3-D view, events and pair states, time-series grid."""
         plots = [
             rrb.TimeSeriesView(origin="/plots/separation", name="separation (m) and required"),
@@ -163,16 +167,13 @@ class Recording:
         complete-but-short recording as ``recording.<ended_by>.rrd``, so the
         previous run's ``recording.rrd`` and ``summary.json`` stay a matching pair.
         """
-        if self.closed:
-            return
-        self.closed = True
+        for world in self.worlds:
+            world.flush()  # what was flown so far (nothing after a world's finish)
         if ended_by is not None:
             self.event(self._last_tick(), f"run {ended_by}", rr.TextLogLevel.CRITICAL)
         self.stream.flush()
         self.stream.disconnect()
-        target = self.final_path if ended_by is None else self.final_path.with_name(f"recording.{ended_by}.rrd")
-        os.replace(self.partial_path, target)
-        return target
+        os.replace(self.partial_path, self.final_path if ended_by is None else self.final_path.with_name(f"recording.{ended_by}.rrd"))
 
     def _last_tick(self) -> int:
         return max((w._last_tick for w in self.worlds), default=0)
@@ -274,7 +275,7 @@ class WorldRecorder:
             t = tick[rows]
             self.stream.send_columns(
                 f"pairs/{name}",
-                indexes=[rr.TimeColumn("sim_time", duration=sim_time(t, self.dt_s)), rr.TimeColumn("tick", sequence=t)],
+                indexes=time_columns(t, self.dt_s),
                 columns=rr.StateChange.columns(state=[PAIR_STATES[c] for c in code[rows, p]]),
             )
         if len(code):
@@ -345,8 +346,7 @@ class WorldRecorder:
             self._path[k].extend(pos[active[:, k] & on_trail, k])
 
         def times(mask):
-            t = tick[mask]
-            return [rr.TimeColumn("sim_time", duration=sim_time(t, self.dt_s)), rr.TimeColumn("tick", sequence=t)]
+            return time_columns(tick[mask], self.dt_s)
 
         for k, agent in enumerate(self.ids):
             m = active[:, k]
@@ -377,7 +377,7 @@ class WorldRecorder:
                 strip_ticks = np.array(strip_ticks)
                 st.send_columns(
                     f"{self.prefix}/trails/{agent}",
-                    indexes=[rr.TimeColumn("sim_time", duration=sim_time(strip_ticks, self.dt_s)), rr.TimeColumn("tick", sequence=strip_ticks)],
+                    indexes=time_columns(strip_ticks, self.dt_s),
                     columns=rr.LineStrips3D.columns(strips=strips).partition([1] * len(strips)),
                 )
         if not self.ghost:

@@ -56,11 +56,9 @@ def run_scenario(scenario: Scenario, mode: str = "unicycle", source: str = "", o
     every = record_every_ticks(flown, record_rate_hz) if record_dir is not None else 0
     recording = None if record_dir is None else Recording(record_dir, flown, mode, every)
     try:
-        summary = _run(scenario, flown, mode, source, overrides, progress, recording, every)
+        summary = _run(scenario, flown, mode, source, overrides, progress, recording)
     except BaseException as exc:
         if recording is not None:
-            for world in recording.worlds:
-                world.flush()  # what was flown so far
             recording.close(ended_by="interrupted" if isinstance(exc, (KeyboardInterrupt, SystemExit)) else "error")
         raise
     if recording is not None:
@@ -69,30 +67,29 @@ def run_scenario(scenario: Scenario, mode: str = "unicycle", source: str = "", o
     return summary
 
 
-def _world_recorder(recording, scenario, ghost=False):
-    """A world's recorder; the unicycle world of a twin run is drawn at the aircraft's altitude."""
+def world_recorder(recording, scenario, ghost=False):
+    """A world's recorder (None without a recording); the unicycle world of a twin run is
+    drawn at the aircraft's altitude."""
     if recording is None:
         return None
-    altitude = 0.0
-    if recording.mode != "unicycle":
-        altitude = cruise_altitude_m(scenario)
+    altitude = 0.0 if recording.mode == "unicycle" else cruise_altitude_m(scenario)
     return WorldRecorder(recording, scenario, fleet_of(scenario), ghost=ghost, altitude_m=altitude)
 
 
-def _run(scenario, flown, mode, source, overrides, progress, recording, every):
+def _run(scenario, flown, mode, source, overrides, progress, recording):
     if mode == "unicycle":
-        result = simulate(flown, "unicycle", progress=progress, recorder=_world_recorder(recording, flown), record_every=every)
+        result = simulate(flown, "unicycle", progress=progress, recorder=world_recorder(recording, flown))
         return build_summary(flown, source, mode, overrides, result)
     staged = None if progress is None else (lambda f: progress(f / 2))
     sixdof = simulate(
         flown, "6dof", progress=staged if mode == "twin" else progress, trace=mode == "twin",
-        recorder=_world_recorder(recording, flown), record_every=every,
+        recorder=world_recorder(recording, flown),
     )
     summary = build_summary(flown, source, mode, overrides, sixdof, original=scenario)
     summary["scaling"] = scaling_report(scenario)
     if mode == "twin":
         staged = None if progress is None else (lambda f: progress(0.5 + f / 2))
-        uni = simulate(flown, "unicycle", progress=staged, trace=True, recorder=_world_recorder(recording, flown, ghost=True), record_every=every)
+        uni = simulate(flown, "unicycle", progress=staged, trace=True, recorder=world_recorder(recording, flown, ghost=True))
         uni_summary = build_summary(flown, source, "unicycle", overrides, uni, original=scenario)
         summary["twin"] = {
             "unicycle": headline(uni_summary) | {"pairs": uni_summary["pairs"], "agents": uni_summary["agents"]},

@@ -82,9 +82,14 @@ class Agent:
             yield "aircraft", self.aircraft, "one of " + ", ".join(f'"{k}"' for k in known)
 
 
+def default_of(table, name: str):
+    """A setting's default, as declared in its table's dataclass."""
+    return next(f.default for f in fields(table) if f.name == name)
+
+
 def agent_default(name: str):
     """An agent setting's default, as declared above."""
-    return next(f.default for f in fields(Agent) if f.name == name)
+    return default_of(Agent, name)
 
 
 ENVELOPE_KEYS = ("radius_m", "v_min_mps", "v_max_mps", "turn_rate_limit_dps", "aircraft")
@@ -320,7 +325,7 @@ def expand_encounter(raw: dict, problems: list[Problem]) -> None:
     """Replace an ``[encounter]`` table by the agents it generates (in place)."""
     table = raw.pop("encounter")
     if "agents" in raw:
-        problems.append(Problem("agents", ABSENT, "no [[agents]] tables: [encounter] generates the agents", unknown=True))
+        problems.append(Problem("agents", ABSENT, "; [encounter] generates the agents, so give no [[agents]] tables", unknown=True))
         return
     if not isinstance(table, dict):
         problems.append(Problem("encounter", table, "a table"))

@@ -255,18 +255,19 @@ def reference_rows(cls, prefix: str = ""):
             yield from reference_rows(args[0], f"{key}[].")
             continue
         if f.default is not MISSING:
-            default = "none" if f.default is None else _toml_literal(f.default)
+            default = "none" if f.default is None else toml_literal(f.default)
         else:
             default = "required"
         allowed = expected_text(tp, s)
         yield key, default, allowed, s.doc
 
 
-def _toml_literal(value) -> str:
+def toml_literal(value) -> str:
+    """A scalar as TOML source (strings as JSON strings, which TOML reads alike)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return f'"{value}"'
+        return json.dumps(value)
     if isinstance(value, float):
         return repr(value)
     return str(value)

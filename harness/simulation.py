@@ -89,13 +89,13 @@ def _make_world(scenario: Scenario, fleet: Fleet, mode: str):
     return SixDofWorld(scenario, fleet, seeds)
 
 
-def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: bool = False, recorder=None, record_every: int = 0) -> SimulationResult:
+def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: bool = False, recorder=None) -> SimulationResult:
     """Fly the scenario in one world; return the monitors (and, on request, the law-step trace).
 
     ``scenario`` is flown as given: for the 6-DOF world pass it through
     :func:`harness.scaling.physical_scenario` first. A ``recorder``
-    (:class:`harness.recording.WorldRecorder`) gets a sample every
-    ``record_every`` ticks (default: every law step) and the run's events.
+    (:class:`harness.recording.WorldRecorder`) gets a sample at its recording's
+    rate (every ``recorder.every`` ticks) and the run's events.
     """
     if mode not in WORLD_MODES:
         raise ValueError(f"mode {mode!r}: expected one of {', '.join(WORLD_MODES)}")
@@ -116,7 +116,7 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
             recorder.failed(0, failure)
         return SimulationResult(separation, agents, fleet, failure, history, None)
     every = scenario.law_every_ticks  # samples at the law rate; worlds step finer in between
-    record_every = record_every or every
+    record_every = recorder.every if recorder is not None else every
     inner = InnerLoopMonitor(n) if mode == "6dof" else None
 
     finder = NeighbourFinder(n)
@@ -203,7 +203,7 @@ def simulate(scenario: Scenario, mode: str = "unicycle", progress=None, trace: b
             if tick % record_every == 0:
                 recorder.sample(tick, obs, active, u_cmd, v_cmd, w_max)
         if recorder is not None and record_every < every:
-            held = (active.copy(), u_cmd, v_cmd, w_max)
+            held = (active, u_cmd, v_cmd, w_max)  # active changes only at law steps; the recorder copies it
             world.advance(every, on_sample=lambda o: recorder.sample(o.tick, o, *held), sample_every=record_every)
         else:
             world.advance(every)

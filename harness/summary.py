@@ -6,7 +6,7 @@ from harness.expect import evaluate
 from harness.scenario import Scenario
 from harness.schema import to_table
 from harness.simulation import INTEGRATOR
-from harness.tables import text_table
+from harness.tables import cell, text_table
 
 SCHEMA = "deconfliction-harness/summary/1"
 
@@ -77,13 +77,9 @@ def build_summary(scenario: Scenario, source: str, mode: str, overrides, result,
 
 
 def _fmt(value, digits=3) -> str:
-    if value is None:
-        return "-"
     if isinstance(value, bool):
         return "yes" if value else "no"
-    if isinstance(value, float):
-        return "inf" if math.isinf(value) else f"{value:.{digits}f}"
-    return str(value)
+    return cell(value, f".{digits}f")
 
 
 def render(summary: dict, max_pairs: int = 10) -> str:

@@ -21,6 +21,7 @@ import hashlib
 import itertools
 import json
 import re
+import shlex
 import tomllib
 import uuid
 from dataclasses import dataclass
@@ -31,10 +32,15 @@ import numpy as np
 from harness.files import write_json_atomic
 from harness.run import run_scenario
 from harness.scenario import NAME_PATTERN, load_scenario
-from harness.schema import ABSENT, ConfigError, Problem
+from harness.schema import ABSENT, ConfigError, Problem, toml_literal
 from harness.simulation import MODES
 
 TOP_KEYS = ("name", "description", "base", "mode", "seed", "seeds", "set", "grid", "random")
+
+
+def digest(data: bytes) -> str:
+    """The short content hash that keys campaign files and runs."""
+    return hashlib.sha256(data).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -44,10 +50,6 @@ class RunSpec:
     replicate: int
     values: tuple  # ((key, value), ...) of the design point
     overrides: tuple[str, ...]  # every --set of this run, seed included
-
-    def key(self, base_digest: str, mode: str) -> str:
-        text = json.dumps([base_digest, mode, list(self.overrides)])
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -73,23 +75,13 @@ class Campaign:
                 out.append(RunSpec(len(out), p, r, pairs, sets))
         return out
 
+    def run_key(self, spec: RunSpec) -> str:
+        """What a stored run must match to be reused: the base file, the mode, the overrides."""
+        return digest(json.dumps([self.base_digest, self.mode, list(spec.overrides)]).encode())
+
     def command(self, spec: RunSpec) -> str:
-        sets = " ".join(f"--set {_quote(s)}" for s in spec.overrides)
+        sets = " ".join(f"--set {shlex.quote(s)}" for s in spec.overrides)
         return f"harness run {self.base} --mode {self.mode} {sets}"
-
-
-def _quote(text: str) -> str:
-    return f"'{text}'" if any(c in text for c in " \"'[]") else text
-
-
-def toml_literal(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
 
 
 def load_campaign(path) -> Campaign:
@@ -146,9 +138,8 @@ def load_campaign(path) -> Campaign:
         keys, points, design = _random_design(rand, seed if isinstance(seed, int) else 0, problems)
     if problems:
         raise ConfigError(source, problems)
-    digest = hashlib.sha256(base.read_bytes()).hexdigest()[:16]
-    campaign = Campaign(name, description, base, mode, seed, seeds, tuple(fixed), keys, design, points, digest)
-    _check_first_run(campaign, source)
+    campaign = Campaign(name, description, base, mode, seed, seeds, tuple(fixed), keys, design, points, digest(base.read_bytes()))
+    _check_design_points(campaign, source)
     return campaign
 
 
@@ -182,13 +173,9 @@ def _random_design(table, seed, problems):
     return keys, tuple(zip(*columns)), "random"
 
 
-def _check_first_run(campaign: Campaign, source: str):
+def _check_design_points(campaign: Campaign, source: str):
     """Bad keys or values show now, before hours of runs: load every design point's scenario."""
-    seen = set()
-    for spec in campaign.runs():
-        if spec.point in seen:
-            continue
-        seen.add(spec.point)
+    for spec in campaign.runs()[:: campaign.seeds]:  # runs go point by point, seeds within
         try:
             load_scenario(campaign.base, spec.overrides)
         except ConfigError as exc:
@@ -307,7 +294,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None) -> 
     rows: dict[int, dict] = {}
     todo = []
     for spec in campaign.runs():
-        key = spec.key(campaign.base_digest, campaign.mode)
+        key = campaign.run_key(spec)
         stored = runs_dir / f"{spec.index:06d}.json"
         if stored.exists():
             try:
@@ -337,6 +324,6 @@ def _row(campaign: Campaign, spec: RunSpec, result: dict) -> dict:
     doc |= {k: v for k, v in spec.values}
     doc |= result
     doc["command"] = campaign.command(spec)
-    doc["key"] = spec.key(campaign.base_digest, campaign.mode)
+    doc["key"] = campaign.run_key(spec)
     return doc
 

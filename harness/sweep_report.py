@@ -16,10 +16,6 @@ RESULT_COLUMNS = (
     "status", "min_margin_m", "min_separation_m", "intrusions", "all_arrived", "arrived_fraction", "max_blocked_s",
     "route_efficiency", "max_turn_rate_rad_s", "max_bank_limited_fraction", "max_altitude_deviation_m", "error", "command",
 )
-AGGREGATE_COLUMNS = (
-    "runs", "completed", "failed", "errors", "runs_with_intrusion", "intrusion_rate", "intrusion_rate_upper_95",
-    "margin_min_m", "margin_p05_m", "margin_p50_m", "arrival_rate", "blocked_mean_s", "blocked_max_s", "route_efficiency_mean",
-)
 
 
 def _csv(rows, columns) -> str:
@@ -34,7 +30,8 @@ def _csv(rows, columns) -> str:
 def write_tables(campaign: Campaign, rows, points, out_dir: Path):
     keys = list(campaign.keys)
     write_text_atomic(out_dir / "results.csv", _csv(rows, ["index", "point", "replicate", "seed", *keys, *RESULT_COLUMNS]))
-    write_text_atomic(out_dir / "aggregate.csv", _csv(points, ["point", *keys, *AGGREGATE_COLUMNS]))
+    # the columns are what campaign_stats.aggregate gives, in its order
+    write_text_atomic(out_dir / "aggregate.csv", _csv(points, list(points[0]) if points else ["point", *keys]))
 
 
 def table(campaign: Campaign, points) -> str:

@@ -25,8 +25,8 @@ def scenarios_dir() -> Path:
     return SCENARIOS
 
 
-def jsbsim_fleet(name, starts=((0.0, 0.0),), headings_deg=(90.0,), speed=None, altitude=None):
-    """One or more trimmed aircraft of profile ``name`` (autopilot system loaded, disengaged)."""
+def jsbsim_fleet(name, starts=((0.0, 0.0),), headings_deg=(90.0,), speed=None, altitude=None, autopilot=True):
+    """One or more trimmed aircraft of profile ``name`` (with ``autopilot``, the system loaded, disengaged)."""
     profile = load_profile(name)
     n = len(starts)
     return profile, JSBSimFleet(
@@ -39,4 +39,5 @@ def jsbsim_fleet(name, starts=((0.0, 0.0),), headings_deg=(90.0,), speed=None, a
         [speed or profile.envelope.cruise_mps] * n,
         1 / 120,
         seeds=range(1, n + 1),
+        autopilot=autopilot,
     )

@@ -16,7 +16,7 @@ import pytest
 from aircraft import jsbsim_autopilot as ap
 from aircraft.geodesy import FT_M
 from controllers.autopilot import AutopilotState, Measurements, autopilot_step
-from harness.profiles import available_profiles, load_profile
+from harness.profiles import available_profiles
 
 from conftest import jsbsim_fleet
 
@@ -26,7 +26,6 @@ from conftest import jsbsim_fleet
 # order of clipping shows at 1e-4 or more.
 TOLERANCE = 1e-12
 FRAMES_PER_STEP = 3
-DT_S = 1 / 120
 
 
 def _command_schedule(profile, t):
@@ -55,7 +54,7 @@ def test_system_autopilot_matches_its_specification(name):
     gains = dataclasses.replace(flown, bank_rate_max_rad_s=20.0 * flown.bank_rate_max_rad_s, roll_kp=2.0 * flown.roll_kp)
     h_ref = float(fleet.read().altitude_m[0])
     fleet.engage_autopilot(gains, h_ref, FRAMES_PER_STEP)
-    dt_ap = FRAMES_PER_STEP * DT_S
+    dt_ap = FRAMES_PER_STEP * fleet.dt_s
     worst = 0.0
     hit = {"aileron at a limit": 0, "bank limited": 0, "turning within limits": 0, "throttle at 1": 0, "throttle at 0": 0, "pitch limited": 0}
     for k in range(round(50.0 / dt_ap)):
@@ -108,9 +107,7 @@ def test_autopilot_runs_once_per_step_starting_with_the_first_frame():
 
 
 def test_a_fleet_without_the_system_cannot_be_engaged():
-    profile = load_profile("aerosonde")
-    _, fleet = jsbsim_fleet("aerosonde")
-    bare = type(fleet)(["x"], [profile.jsbsim_model()], fleet.frame, np.zeros((1, 2)), profile.defaults.altitude_m, [0.0], [profile.envelope.cruise_mps], DT_S, [1], autopilot=False)
+    profile, bare = jsbsim_fleet("aerosonde", autopilot=False)
     assert not bare.fdms[0].get_property_manager().hasNode(ap.ENGAGED)
     with pytest.raises(RuntimeError, match="without the autopilot"):
         bare.engage_autopilot(profile.autopilot_gains(), 0.0, FRAMES_PER_STEP)

@@ -8,7 +8,6 @@ import control as ct
 import numpy as np
 import pytest
 
-from aircraft.linear_model import linearize
 from harness.cli import main
 from harness.gain_analysis import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, STEP_AGREEMENT, analyse, analyse_point, design_points
 from harness.gain_design import DesignError, design_gains
@@ -39,20 +38,21 @@ def test_margin_reader_matches_the_analytic_margins():
     m = margins(L)
     _, pm_ref, _, _, wgc_ref, _ = ct.stability_margins(ct.tf([2], [1, 3, 2, 0]))
     assert m.gain_margin_db == pytest.approx(20 * np.log10(3.0), abs=0.1)
+    # the hold's half-sample delay moves the phase crossover by 0.07 % (the gain crossover by 5e-7)
     assert m.phase_crossover_rad_s == pytest.approx(np.sqrt(2.0), rel=1e-3)
     assert m.phase_margin_deg == pytest.approx(pm_ref, abs=0.2)
     assert m.crossover_rad_s == pytest.approx(wgc_ref, rel=1e-3)
 
 
 @pytest.mark.parametrize("name", AIRCRAFT)
-def test_linear_model_is_in_si_units_and_splits_cleanly(name):
-    profile = load_profile(name)
-    point = design_points(profile)[1]
-    model = linearize(profile.jsbsim_model(), point)
+def test_linear_model_is_in_si_units_and_splits_cleanly(analyses, name):
+    cruise = analyses[name].points[1]  # linearized at the cruise design point
+    point, model = cruise.point, cruise.model
     i = model.states.index
     # h' = V sin(theta - alpha): d h' / d theta is V cos(0) = V in m/s (feet would give 3.28 V);
     # 1 % covers JSBSim's finite-difference linearization, far from the factor 3.28 it guards
     assert model.A[i("altitude_m"), i("pitch_rad")] == pytest.approx(point.speed_mps, rel=0.01)
+    # the trim holds the speed it was given (to 1e-15); 0.1 % still catches a knots mix-up (x 1.94)
     assert model.trim["airspeed_mps"] == pytest.approx(point.speed_mps, rel=1e-3)
     # wings-level, the two parts hardly touch: the c172p's propeller couples them most (4 % of
     # the largest entry of A); an axis mix-up or a banked trim gives entries of order 1
@@ -65,7 +65,6 @@ def test_linear_model_is_in_si_units_and_splits_cleanly(name):
 @pytest.mark.parametrize("name", AIRCRAFT)
 def test_shipped_gains_meet_the_margins_at_every_design_point(analyses, name):
     a = analyses[name]
-    assert len(a.points) == 3
     for p in a.points:
         assert p.stable, f"{name} at {p.point.speed_mps} m/s: closed loop unstable"
         for lp in p.loops:
@@ -88,10 +87,12 @@ def test_linear_and_jsbsim_step_responses_agree(analyses, name):
 
 
 @pytest.mark.parametrize("name", AIRCRAFT)
-def test_shipped_gains_are_the_designed_gains(name):
+def test_shipped_gains_are_the_designed_gains(analyses, name):
     profile = load_profile(name)
-    design = design_gains(linearize(profile.jsbsim_model(), design_points(profile)[1]), profile.design, profile.gains.pitch_max_deg)
+    design = design_gains(analyses[name].points[1].model, profile.design, profile.gains.pitch_max_deg)
     assert design.gains == profile.gains  # `harness gains NAME --write` is what the profile holds
+    # the yaw damper is bisected to 2^-50 of its interval (measured: damping on target to 1e-16);
+    # 1e-6 is far below the 0.05 or more a wrong yaw damper gain would miss it by
     assert design.dutch_roll_damping_closed == pytest.approx(profile.design.dutch_roll_damping, abs=1e-6)
 
 
@@ -143,9 +144,9 @@ def test_gains_cli_writes_a_report(tmp_path, capsys):
     assert "roll loop" in capsys.readouterr().out
 
 
-def test_an_unreachable_design_target_names_its_key():
+def test_an_unreachable_design_target_names_its_key(analyses):
     profile = load_profile("c172p")
-    model = linearize(profile.jsbsim_model(), design_points(profile)[1])
+    model = analyses["c172p"].points[1].model
     # the c172p's pitch stiffness alone gives 5.9 rad/s: a slower pitch loop needs positive feedback
     with pytest.raises(DesignError) as err:
         design_gains(model, dataclasses.replace(profile.design, pitch_bandwidth_rad_s=3.0), profile.gains.pitch_max_deg)

@@ -72,10 +72,12 @@ def test_rows_follow_the_recording_rate_and_duration(tail_chase):
     # front flies the whole 300 s: one pose per law step (20 Hz) plus the final sample
     t, _ = _column(path, "/world/aircraft/front", "Transform3D:translation")
     assert len(t) == 300 * 20 + 1
-    np.testing.assert_allclose(np.diff(t), 0.05, atol=1e-9)  # sim_time from integer ticks: no drift
+    # sim_time from integer ticks, rounded to the nanosecond: steps of 0.05 s within 1 ns, no drift
+    np.testing.assert_allclose(np.diff(t), 0.05, atol=1e-9)
     # rear stops being recorded when it arrives (and leaves the airspace)
     t_rear, _ = _column(path, "/world/aircraft/rear", "Transform3D:translation")
     arrival = next(a["arrival_time_s"] for a in summary["agents"] if a["id"] == "rear")
+    # its last pose is within one law step (0.05 s) before arrival; 1e-9 s: sim_time's nanosecond rounding
     assert t_rear[-1] < arrival + 1e-9 and t_rear[-1] > arrival - 0.05 - 1e-9
 
 
@@ -85,7 +87,8 @@ def test_logged_separation_matches_the_summary(tail_chase):
     logged = min(v[0] for v in d)
     (pair,) = summary["pairs"]
     # the summary takes the closest approach between samples, the plot the samples:
-    # never below it, and above by at most (v_rel dt)^2 / (8 d) ~ 1e-5 m here
+    # never below it (1e-9 m: rounding of the two distance computations), and above by at
+    # most (v_rel dt)^2 / (8 d) ~ 1e-5 m here
     assert logged >= pair["min_distance_m"] - 1e-9
     assert logged - pair["min_distance_m"] < 1e-3
 
@@ -102,7 +105,7 @@ def test_properties_carry_the_headline(tail_chase):
     chunks = RrdReader(str(path)).stream().filter(content="/__properties/headline").to_chunks()
     batch = next(c for c in chunks if c.entity_path == "/__properties/headline").to_record_batch()
     assert batch.column("intrusions").to_pylist()[0][0] == summary["intrusions"]
-    assert batch.column("min_margin_m").to_pylist()[0][0] == pytest.approx(summary["min_margin_m"])
+    assert batch.column("min_margin_m").to_pylist()[0][0] == summary["min_margin_m"]  # stored as float64
 
 
 def test_recording_and_summary_agree_on_intrusions(tmp_path):
@@ -117,7 +120,7 @@ def test_recording_and_summary_agree_on_intrusions(tmp_path):
     t_state, states = _column(path, "/pairs/a0-a1", "StateChange:state")
     episode = summary["pairs"][0]["intrusions"][0]
     inside = [t for t, s in zip(t_state, states) if s[0] == "intrusion"]
-    assert inside and inside[0] == pytest.approx(episode["start_s"], abs=1e-9)
+    assert inside and inside[0] == pytest.approx(episode["start_s"], abs=1e-9)  # sim_time is rounded to the nanosecond
     assert any(t.endswith("arrived") for t in texts)
 
 

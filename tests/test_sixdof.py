@@ -7,20 +7,20 @@ import pytest
 
 from aircraft.geodesy import LocalFrame, geodetic_to_ecef
 from aircraft.jsbsim_fleet import JSBSimFleet
+from controllers.autopilot import G_MPS2
 from harness.profiles import available_profiles, load_profile
 
 from conftest import jsbsim_fleet
 
 AIRCRAFT = available_profiles()
-G = 9.80665
 
 
 def _fly(profile, fleet, u_of_t, v_of_t, seconds, ap_hz=40):
     """Engage the autopilots, command (u, v) at the autopilot rate; return times and states."""
-    every = 120 // ap_hz
+    every = 120 // ap_hz  # the fleets of conftest.jsbsim_fleet step at 120 Hz
     dt = every / 120
-    fleet.engage_autopilot(profile.autopilot_gains(), fleet.read().altitude_m, every)
     h_ref = fleet.read().altitude_m.copy()
+    fleet.engage_autopilot(profile.autopilot_gains(), h_ref, every)
     log = []
     for k in range(round(seconds / dt)):
         t = k * dt
@@ -81,7 +81,7 @@ def test_turn_rate_step_settles_to_the_coordinated_turn(name):
     assert np.abs(u[settled] - u_step).max() < 0.05 * abs(u_step)
     # and near the coordinated-turn bank atan(psi' V / g): within 1.5 deg, the residual
     # sideslip and speed change of a real turn (measured 1.0 deg on the aerosonde)
-    assert np.degrees(np.abs(bank[settled] - math.atan(-u_step * v / G))).max() < 1.5
+    assert np.degrees(np.abs(bank[settled] - math.atan(-u_step * v / G_MPS2))).max() < 1.5
     assert np.abs(alt).max() < 3.0  # altitude held through the roll-in
 
 

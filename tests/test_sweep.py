@@ -3,6 +3,7 @@
 import csv
 import math
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -14,9 +15,11 @@ from scipy.stats import binom
 
 from conftest import ROOT, SCENARIOS
 from controllers.sensing import Perception, SensorErrors, degrade
+from harness.baseline import MODES as BASELINE_MODES
 from harness.baseline import compare, fly_all, read_baselines, shipped_scenarios
 from harness.campaign_stats import upper_bound
 from harness.cli import main
+from harness.run import run_scenario
 from harness.scenario import fleet_of, load_scenario, scenario_from_table
 from harness.schema import ConfigError
 from harness.simulation import simulate
@@ -35,10 +38,10 @@ def _encounter(**encounter):
 def test_crossing_tracks_meet_at_the_angle_and_at_the_same_time(angle):
     f = fleet_of(_encounter(kind="crossing", angle_deg=angle, distance_m=40.0))
     between = abs((math.degrees(f.theta0_rad[1] - f.theta0_rad[0]) + 180.0) % 360.0 - 180.0)
-    assert between == pytest.approx(angle, abs=1e-9)
+    assert between == pytest.approx(angle, abs=1e-9)  # degrees through radians and back: rounding only (~1e-14)
     # both 40 m from the meeting point, which is each one's midway waypoint line
     assert np.linalg.norm(f.start_m, axis=1) == pytest.approx([40.0, 40.0])
-    assert np.linalg.norm(f.waypoints_m[:, -1] + f.start_m, axis=1) == pytest.approx([0.0, 0.0], abs=1e-9)
+    assert np.linalg.norm(f.waypoints_m[:, -1] + f.start_m, axis=1) == pytest.approx([0.0, 0.0], abs=1e-9)  # trigonometry rounding
 
 
 def test_other_encounters_have_their_geometry():
@@ -83,10 +86,13 @@ def test_sensor_noise_is_a_function_of_the_pair_and_the_step_alone():
     # agent 2's view of agent 4, measured alone, reads the same as within the whole fleet
     alone = degrade(Perception(np.array([2]), np.array([4]), np.zeros(1), np.full(1, 10.0)), errors, step=17)
     k = np.nonzero((full.i == 2) & (full.j == 4))[0]
-    assert len(k) == len(alone.i)
-    if len(k):
-        assert full.distance_m[k[0]] == alone.distance_m[0] and full.bearing_rad[k[0]] == alone.bearing_rad[0]
-    assert not np.array_equal(degrade(_perception(6), errors, step=18).distance_m[:3], full.distance_m[:3])
+    assert len(k) == len(alone.i) == 1  # kept at this seed and step: the comparison below is not vacuous
+    assert full.distance_m[k[0]] == alone.distance_m[0] and full.bearing_rad[k[0]] == alone.bearing_rad[0]
+    # and the next step draws anew: the pairs kept at both steps read differently
+    later = degrade(_perception(6), errors, step=18)
+    now = {(a, b): d for a, b, d in zip(full.i, full.j, full.distance_m)}
+    both = [(now[(a, b)], d) for a, b, d in zip(later.i, later.j, later.distance_m) if (a, b) in now]
+    assert both and all(x != y for x, y in both)
 
 
 def test_sensor_noise_and_dropout_have_their_statistics():
@@ -112,7 +118,7 @@ def test_latency_delays_the_avoidance():
         k = int(np.argmax(trace.w_max.max(axis=1) > 0))
         return trace.tick[k] * s.dt_s
 
-    assert first_avoidance_s(1.0) - first_avoidance_s(0.0) == pytest.approx(1.0, abs=1e-9)
+    assert first_avoidance_s(1.0) - first_avoidance_s(0.0) == pytest.approx(1.0, abs=1e-9)  # whole ticks times dt: rounding only
 
 
 # -- campaigns --------------------------------------------------------------
@@ -153,7 +159,7 @@ def test_a_sweep_gives_the_same_rows_on_1_and_2_workers_and_on_dask(tmp_path, da
     assert len(rows) == 4 and {r["encounter.angle_deg"] for r in rows} == {"60.0", "180.0"}
     assert [r["seed"] for r in rows] == ["1", "2", "1", "2"]  # common random numbers across points
     aggregate = _csv(tmp_path / "one" / "small" / "aggregate.csv")
-    assert len(aggregate) == 2 and float(aggregate[0]["intrusion_rate_upper_95"]) == pytest.approx(1 - 0.05 ** 0.5)
+    assert len(aggregate) == 2 and float(aggregate[0]["intrusion_rate_upper_95"]) == pytest.approx(1 - 0.05 ** 0.5)  # through the CSV's repr: rounding only
     assert (tmp_path / "one" / "small" / "margin_vs_encounter_angle_deg.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -161,8 +167,8 @@ def test_a_row_reruns_alone_from_its_command(tmp_path):
     path = _sweep_file(tmp_path)
     assert main(["sweep", str(path), "--out", str(tmp_path), "--workers", "1"]) == 0
     row = _csv(tmp_path / "small" / "results.csv")[3]
-    sets = [a for a in row["command"].split() if "=" in a]
-    summary = __import__("harness.run", fromlist=["run_scenario"]).run_scenario(load_scenario(CROSSING, sets), "unicycle")
+    sets = [a for a in shlex.split(row["command"]) if "=" in a]
+    summary = run_scenario(load_scenario(CROSSING, sets), "unicycle")
     assert repr(summary["min_margin_m"]) == row["min_margin_m"]  # bit for bit
 
 
@@ -232,8 +238,9 @@ def test_random_design_is_seeded(tmp_path):
 
 @pytest.mark.parametrize("n", [1, 5, 30, 300, 3000])
 def test_zero_event_bound_is_the_rule_of_three(n):
-    assert upper_bound(0, n) == pytest.approx(1 - 0.05 ** (1 / n), rel=1e-9)
+    assert upper_bound(0, n) == pytest.approx(1 - 0.05 ** (1 / n), rel=1e-9)  # the closed form at k = 0, to rounding
     if n >= 300:
+        # 1 - 0.05^(1/n) = ln(20)/n - ln(20)^2/(2 n^2) + ...: 0.6 % below 3/n at n = 300, less beyond
         assert upper_bound(0, n) == pytest.approx(3 / n, rel=0.01)
 
 
@@ -249,7 +256,7 @@ def test_upper_bound_is_exact_clopper_pearson(k, n):
 def test_every_shipped_scenario_holds_its_baseline():
     measured = fly_all(LocalExecutor(2))
     verdicts = compare(read_baselines(), measured)
-    assert len(verdicts) == 2 * len(shipped_scenarios())
+    assert len(verdicts) == len(BASELINE_MODES) * len(shipped_scenarios())
     assert all(v.ok for v in verdicts), [v for v in verdicts if not v.ok]
 
 
