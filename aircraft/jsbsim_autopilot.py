@@ -11,7 +11,9 @@ identically (its channels do not run), which is how a fleet trims.
 import atexit
 import shutil
 import tempfile
+from functools import cache
 from pathlib import Path
+from xml.etree import ElementTree
 
 
 SYSTEM_FILE = Path(__file__).resolve().parent.parent / "controllers" / "autopilot_system.xml"
@@ -24,6 +26,11 @@ DT = "harness/ap/dt-s"
 ALTITUDE_REF = "harness/ap/altitude-ref-m"
 COMMAND = ("harness/ap/turn-rate-cmd-rad_sec", "harness/ap/airspeed-cmd-mps")  # the law's (u, v)
 LIMITED_STEPS = "harness/ap/bank-limited-steps"
+# the bank monitor, every frame: frames above the bank limit so far, and the largest |bank|
+# since the last command (a new EPOCH, written with each command, starts it afresh)
+BANK_OVER_FRAMES = "harness/ap/bank-over-limit-frames"
+BANK_PEAK = "harness/ap/bank-peak-rad"
+EPOCH = "harness/ap/command-epoch"
 # the state the Python specification carries as AutopilotState, by its field names
 STATE = {
     "bank_cmd_rad": "harness/ap/bank-cmd-rad",
@@ -84,6 +91,27 @@ def with_autopilot(model):
     variant = type(model)(model.name, aircraft_root, model.engine_path)
     _VARIANTS[model] = variant
     return variant
+
+
+@cache
+def _system_properties() -> tuple[str, ...]:
+    """Every property the system file reads (``<p>``), declares or writes (component names, ``<output>``)."""
+    root = ElementTree.parse(SYSTEM_FILE).getroot()
+    names = {e.text.strip() for e in root.iter("p")} | {e.text.strip() for e in root.iter("output")} | {e.text.strip() for e in root.iter("property")}
+    names |= {e.get("name") for e in root.iter("fcs_function")}
+    names |= {e.get("execute") for e in root.iter("channel") if e.get("execute")}
+    return tuple(sorted(names))
+
+
+def missing_properties(fdm, gains: dict, trim: dict) -> list[str]:
+    """The properties engaging would write or the system reads that the loaded model lacks.
+
+    JSBSim reads an unknown property as 0.0 and creates one on a write, so a
+    property renamed on one side would otherwise fly as a silent zero gain."""
+    pm = fdm.get_property_manager()
+    written = [gain_property(n) for n in gains] + [trim_property(n) for n in trim]
+    written += [ENGAGED, FRAMES_PER_STEP, DT, ALTITUDE_REF, *COMMAND, EPOCH, LIMITED_STEPS, BANK_OVER_FRAMES, BANK_PEAK, *STATE.values(), *SURFACES]
+    return [p for p in dict.fromkeys([*written, *_system_properties()]) if not pm.hasNode(p)]
 
 
 def engage(fdm, gains: dict, trim: dict, altitude_ref_m: float, frames_per_step: int, dt_s: float):

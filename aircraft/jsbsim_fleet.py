@@ -28,28 +28,33 @@ import jsbsim  # noqa: E402
 
 KT_MPS = 1852.0 / 3600.0
 
-# READ: the state, at every law step; TRIM: the controls the trim sets (and
-# the autopilot then drives) and the trim pitch, read after the trim. Checked
-# once at start: a typo'd name would otherwise read 0.0 or create a new property.
-READ = (
-    "position/ecef-x-ft",
-    "position/ecef-y-ft",
-    "position/ecef-z-ft",
-    "position/lat-geod-rad",
-    "position/long-gc-rad",
-    "position/h-sl-ft",
-    "position/h-agl-ft",
-    "flight-path/psi-gt-rad",
-    "attitude/phi-rad",
-    "attitude/theta-rad",
-    "attitude/psi-rad",
-    "velocities/vt-fps",
-    "velocities/p-rad_sec",
-    "velocities/q-rad_sec",
-    "velocities/r-rad_sec",
-    "accelerations/Nz",
-)
-AUTOPILOT_READ = (jsbsim_autopilot.LIMITED_STEPS,)
+# The state read at every law step, by column name: READ[name] is its property.
+# Checked once at start: a typo'd name would otherwise read 0.0 or create a new property.
+READ = {
+    "ecef_x_ft": "position/ecef-x-ft",
+    "ecef_y_ft": "position/ecef-y-ft",
+    "ecef_z_ft": "position/ecef-z-ft",
+    "lat_geod_rad": "position/lat-geod-rad",
+    "lon_gc_rad": "position/long-gc-rad",
+    "h_sl_ft": "position/h-sl-ft",
+    "h_agl_ft": "position/h-agl-ft",
+    "course_rad": "flight-path/psi-gt-rad",  # ground track, clockwise from true north
+    "bank_rad": "attitude/phi-rad",
+    "pitch_rad": "attitude/theta-rad",
+    "yaw_rad": "attitude/psi-rad",  # true heading of the nose, clockwise from north
+    "vt_fps": "velocities/vt-fps",
+    "p_rad_s": "velocities/p-rad_sec",
+    "q_rad_s": "velocities/q-rad_sec",
+    "r_rad_s": "velocities/r-rad_sec",
+    "load_factor": "accelerations/Nz",
+}
+# read as well when the autopilot system is loaded (see aircraft.jsbsim_autopilot)
+AUTOPILOT_READ = {
+    "bank_limited_steps": jsbsim_autopilot.LIMITED_STEPS,
+    "bank_over_limit_frames": jsbsim_autopilot.BANK_OVER_FRAMES,
+    "bank_peak_rad": jsbsim_autopilot.BANK_PEAK,
+}
+# the controls the trim sets (and the autopilot then drives) and the trim pitch, read after the trim
 TRIM = ("fcs/throttle-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm", "fcs/elevator-cmd-norm", "attitude/theta-rad")
 
 
@@ -146,9 +151,14 @@ class JSBSimFleet:
     :meth:`engage_autopilot`; after that the fleet takes the law's (u, v) by
     :meth:`command`, and :meth:`step` flies autopilots and FDMs together."""
 
-    def __init__(self, ids, models, frame: LocalFrame, start_en_m, altitude_m, heading_enu_rad, speed_mps, dt_s: float, seeds, autopilot: bool = True):
+    def __init__(self, ids, models, frame: LocalFrame, start_en_m, altitude_m, theta_rad, speed_mps, dt_s: float, seeds, autopilot: bool = True):
+        """``theta_rad``: each aircraft's start direction in the frame, the paper's theta
+        (counter-clockwise from east); ``start_en_m`` (N, 2) east, north; ``altitude_m``
+        above the ellipsoid; ``speed_mps`` true airspeed."""
         self.ids = tuple(ids)
+        self.models = tuple(models)
         self.autopilot = autopilot
+        self._epoch = 0  # commands sent so far
         self.frame = frame
         self.dt_s = dt_s
         start_en_m = np.asarray(start_en_m, dtype=float)
@@ -163,14 +173,16 @@ class JSBSimFleet:
             except ValueError as exc:
                 raise SetupError(agent, str(exc)) from None
             pm = fdm.get_property_manager()
-            missing = [p for p in READ + TRIM + (AUTOPILOT_READ if autopilot else ()) if not pm.hasNode(p)]
+            missing = [p for p in (*READ.values(), *TRIM, *(AUTOPILOT_READ.values() if autopilot else ())) if not pm.hasNode(p)]
             if missing:
                 raise SetupError(agent, f"model {models[k].name} lacks properties {', '.join(missing)}")
             fdm["ic/lat-geod-deg"] = float(lat[k])
             fdm["ic/long-gc-deg"] = float(lon[k])
             fdm["ic/h-sl-ft"] = float(altitude_m[k]) / FT_M
-            # heading in the frame -> local true heading (meridians converge)
-            fdm["ic/psi-true-deg"] = math.degrees(float(heading_enu_rad[k]) - float(convergence[k])) % 360.0
+            # theta in the frame -> psi in the frame (clockwise from the frame's north) ->
+            # the local true heading (meridians converge)
+            psi_frame = math.pi / 2 - float(theta_rad[k])
+            fdm["ic/psi-true-deg"] = math.degrees(psi_frame - float(convergence[k])) % 360.0
             fdm["ic/vt-kts"] = float(speed_mps[k]) / KT_MPS
             fdm.run_ic()
             fdm["propulsion/set-running"] = -1
@@ -188,7 +200,8 @@ class JSBSimFleet:
         trims = np.array(trims)
         self.trim = Trim(*(trims[:, c].copy() for c in range(trims.shape[1])))
         self._managers = [f.get_property_manager() for f in self.fdms]
-        self._columns = READ + (AUTOPILOT_READ if autopilot else ())
+        self._names = tuple(READ) + (tuple(AUTOPILOT_READ) if autopilot else ())
+        self._columns = tuple(READ.values()) + (tuple(AUTOPILOT_READ.values()) if autopilot else ())
         # bound methods, per aircraft: a comprehension reads the whole fleet
         self._getters_of = [tuple(pm.get_node(p).get_double_value for p in self._columns) for pm in self._managers]
         self._command_setters = []  # per aircraft, once engaged
@@ -224,11 +237,13 @@ class JSBSimFleet:
         self._require_engaged()
         raw = []
         ticks = range(n_ticks)
-        for (set_u, set_v), run, getters, u, v in zip(
+        self._epoch += 1
+        for (set_u, set_v, set_epoch), run, getters, u, v in zip(
             self._command_setters, self._runs, self._getters_of, np.asarray(u_rad_s, dtype=float).tolist(), np.asarray(v_mps, dtype=float).tolist()
         ):
             set_u(u)
             set_v(v)
+            set_epoch(self._epoch)
             for _ in ticks:
                 run()
             raw += [g() for g in getters]
@@ -236,28 +251,30 @@ class JSBSimFleet:
 
     def _state(self, raw):
         self.raw = raw
-        ecef = raw[:, 0:3] * FT_M
+        c = dict(zip(self._names, raw.T))  # column views, by name
+        ecef = np.column_stack((c["ecef_x_ft"], c["ecef_y_ft"], c["ecef_z_ft"])) * FT_M
         enu = self.frame.ecef_to_enu(ecef)
-        lat, lon = raw[:, 3], raw[:, 4]
-        convergence = north_convergence_rad(self.frame, lat, lon)
-        course_frame = raw[:, 7] + convergence
-        phi, theta = raw[:, 8], raw[:, 9]
-        p, q, r = raw[:, 12], raw[:, 13], raw[:, 14]
+        convergence = north_convergence_rad(self.frame, c["lat_geod_rad"], c["lon_gc_rad"])
+        course_frame = c["course_rad"] + convergence  # psi of the ground track, in the frame
+        bank, pitch = c["bank_rad"], c["pitch_rad"]
+        q, r = c["q_rad_s"], c["r_rad_s"]
         return FleetState(
             position_enu_m=enu,
-            altitude_m=raw[:, 5] * FT_M,
-            agl_m=raw[:, 6] * FT_M,
+            altitude_m=c["h_sl_ft"] * FT_M,
+            agl_m=c["h_agl_ft"] * FT_M,
             theta_rad=np.pi / 2 - course_frame,  # the paper's heading: direction of motion, CCW from east
-            yaw_rad=np.pi / 2 - (raw[:, 10] + convergence),  # where the nose points, CCW from east
-            airspeed_mps=raw[:, 11] * FT_M,
-            bank_rad=phi,
-            pitch_rad=theta,
-            p_rad_s=p,
+            yaw_rad=np.pi / 2 - (c["yaw_rad"] + convergence),  # where the nose points, CCW from east
+            airspeed_mps=c["vt_fps"] * FT_M,
+            bank_rad=bank,
+            pitch_rad=pitch,
+            p_rad_s=c["p_rad_s"],
             q_rad_s=q,
             r_rad_s=r,
-            turn_rate_rad_s=-heading_rate(q, r, phi, theta),  # paper frame: u = -psi'
-            load_factor=raw[:, 15],
-            bank_limited_steps=raw[:, len(READ)].astype(np.int64) if self.autopilot else None,
+            turn_rate_rad_s=-heading_rate(q, r, bank, pitch),  # paper frame: u = -psi'
+            load_factor=c["load_factor"],
+            bank_limited_steps=c["bank_limited_steps"].astype(np.int64) if self.autopilot else None,
+            bank_over_limit_frames=c["bank_over_limit_frames"].astype(np.int64) if self.autopilot else None,
+            bank_peak_rad=c["bank_peak_rad"] if self.autopilot else None,
         )
 
     def engage_autopilot(self, gains, altitude_ref_m, frames_per_step: int):
@@ -267,9 +284,14 @@ class JSBSimFleet:
         if not self.autopilot:
             raise RuntimeError("this fleet was built without the autopilot system")
         gains_of, trim_of = self._per_aircraft(gains), self._per_aircraft(self.trim)
-        for fdm, g, t, h in zip(self.fdms, gains_of, trim_of, self._per_aircraft(altitude_ref_m)):
+        for agent, model, fdm, g, t, h in zip(self.ids, self.models, self.fdms, gains_of, trim_of, self._per_aircraft(altitude_ref_m)):
+            missing = jsbsim_autopilot.missing_properties(fdm, g, t)
+            if missing:
+                raise SetupError(agent, f"the autopilot system on {model.name} lacks properties {', '.join(missing)} (renamed in {jsbsim_autopilot.SYSTEM_FILE.name}?)")
             jsbsim_autopilot.engage(fdm, g, t, h, frames_per_step, self.dt_s)
-        self._command_setters = [tuple(pm.get_node(p).set_double_value for p in jsbsim_autopilot.COMMAND) for pm in self._managers]
+        self._command_setters = [
+            tuple(pm.get_node(p).set_double_value for p in (*jsbsim_autopilot.COMMAND, jsbsim_autopilot.EPOCH)) for pm in self._managers
+        ]
 
     def _per_aircraft(self, values):
         """A scalar or per-aircraft array as one float per aircraft; a dataclass of them as
@@ -291,9 +313,11 @@ class JSBSimFleet:
     def command(self, u_rad_s, v_mps):
         """The law's turn rate (paper frame) and airspeed, held by the autopilots until the next call."""
         self._require_engaged()
-        for (set_u, set_v), u, v in zip(self._command_setters, np.asarray(u_rad_s, dtype=float).tolist(), np.asarray(v_mps, dtype=float).tolist()):
+        self._epoch += 1
+        for (set_u, set_v, set_epoch), u, v in zip(self._command_setters, np.asarray(u_rad_s, dtype=float).tolist(), np.asarray(v_mps, dtype=float).tolist()):
             set_u(u)
             set_v(v)
+            set_epoch(self._epoch)  # a new command: the bank-peak monitor starts afresh
 
     def step(self, n_ticks: int = 1):
         """Advance every aircraft ``n_ticks`` FDM steps.
@@ -322,3 +346,5 @@ class FleetState:
     turn_rate_rad_s: np.ndarray
     load_factor: np.ndarray
     bank_limited_steps: np.ndarray | None = None  # autopilot steps so far on which a bank limit cut the demand
+    bank_over_limit_frames: np.ndarray | None = None  # FDM frames so far with |bank| above the autopilot's bank limit
+    bank_peak_rad: np.ndarray | None = None  # largest |bank| since the last command (every frame)

@@ -101,9 +101,9 @@ class LinearModel:
 
 
 def trimmed_fleet(model: JSBSimModel, point: DesignPoint, dt_s: float) -> JSBSimFleet:
-    """One aircraft trimmed at ``point``, heading north, the way a run trims it."""
+    """One aircraft trimmed at ``point``, flying east (theta = 0) from 0 N 0 E, the way a run trims it."""
     frame = LocalFrame(0.0, 0.0, 0.0)
-    return JSBSimFleet(["design"], [model], frame, np.zeros((1, 2)), point.altitude_m, [np.pi / 2], [point.speed_mps], dt_s, [1])
+    return JSBSimFleet(["design"], [model], frame, np.zeros((1, 2)), point.altitude_m, [0.0], [point.speed_mps], dt_s, [1])
 
 
 def thrust_lag_s(model: JSBSimModel, point: DesignPoint, dt_s: float) -> float:

@@ -13,22 +13,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.angles import wrap_angle
+from controllers.envelope import clip_turn_rate, turn_rate_limit_rad_s
 from controllers.params import as_float_arrays, require
 
 
 @dataclass(frozen=True, eq=False)
 class UnicycleLimits:
-    """Envelope; scalars or one value per agent. ``inf`` turn rate = no limit (the paper)."""
+    """Envelope; scalars or one value per agent. ``inf`` = no limit (the paper).
+
+    ``lateral_accel_max_mps2`` is a bank limit's ``g tan(phi_max)``: the turn
+    rate is then limited to it over the speed flown (see controllers.envelope)."""
 
     v_min_mps: float = 0.8
     v_max_mps: float = 1.0
     turn_rate_max_rad_s: float = np.inf
+    lateral_accel_max_mps2: float = np.inf
 
     def __post_init__(self):
         as_float_arrays(self)
         require(self, "v_min_mps", self.v_min_mps > 0, "a minimum speed > 0 m/s")
         require(self, "v_max_mps", self.v_max_mps >= self.v_min_mps, "a maximum speed >= v_min_mps")
         require(self, "turn_rate_max_rad_s", self.turn_rate_max_rad_s > 0, "a turn-rate limit > 0 rad/s")
+        require(self, "lateral_accel_max_mps2", self.lateral_accel_max_mps2 > 0, "a lateral acceleration limit > 0 m/s^2")
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,10 +49,11 @@ class UnicycleState:
 
 
 def apply_limits(u_rad_s, v_mps, limits: UnicycleLimits):
-    """Clip commands into the envelope; also return where the turn-rate limit bit."""
-    u_lim = np.clip(u_rad_s, -limits.turn_rate_max_rad_s, limits.turn_rate_max_rad_s)
+    """Clip commands into the envelope (the turn rate at the speed then flown); also
+    return where the turn-rate limit bit."""
     v_lim = np.clip(v_mps, limits.v_min_mps, limits.v_max_mps)
-    return u_lim, v_lim, np.abs(u_rad_s) > limits.turn_rate_max_rad_s
+    limit = turn_rate_limit_rad_s(v_lim, limits.turn_rate_max_rad_s, limits.lateral_accel_max_mps2)
+    return clip_turn_rate(u_rad_s, limit), v_lim, np.abs(u_rad_s) > limit
 
 
 def unicycle_step(state: UnicycleState, u_rad_s, v_mps, dt_s: float) -> UnicycleState:

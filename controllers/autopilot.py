@@ -18,9 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.envelope import G_MPS2, guarded_speed
 from controllers.params import as_float_arrays, require
-
-G_MPS2 = 9.80665
 
 
 def _clip(x, lo, hi):
@@ -88,9 +87,7 @@ class Surfaces:
     bank_limited: np.ndarray  # the bank or bank-rate limit cut the demanded bank
 
 
-def guarded_airspeed(airspeed_mps):
-    """The airspeed the loops divide by: at least 1 m/s (a stalled aircraft is caught elsewhere)."""
-    return np.maximum(airspeed_mps, 1.0)
+guarded_airspeed = guarded_speed  # the airspeed the loops divide by: at least 1 m/s
 
 
 def heading_rate(q_rad_s, r_rad_s, bank_rad, pitch_rad):

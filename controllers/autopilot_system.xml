@@ -32,6 +32,7 @@
   <property value="0">harness/ap/turn-rate-cmd-rad_sec</property>
   <property value="0">harness/ap/airspeed-cmd-mps</property>
   <property value="0">harness/ap/altitude-ref-m</property>
+  <property value="0">harness/ap/command-epoch</property>
   <property value="0">harness/ap/trim/aileron</property>
   <property value="0">harness/ap/trim/elevator</property>
   <property value="0">harness/ap/trim/rudder</property>
@@ -58,6 +59,29 @@
        autopilot steps on which the bank or bank-rate limit cut the demanded bank. -->
 
   <channel name="clock" execute="harness/ap/engaged">
+    <!-- the bank monitor, every frame (not an autopilot step): frames with |bank| above
+         the bank limit, and the largest |bank| since the harness last wrote a command
+         (it writes a new command-epoch with each) -->
+    <fcs_function name="harness/ap/bank-over-limit-frames">
+      <function>
+        <sum>
+          <p>harness/ap/bank-over-limit-frames</p>
+          <gt><abs><p>attitude/phi-rad</p></abs><p>harness/ap/gain/bank_max_rad</p></gt>
+        </sum>
+      </function>
+    </fcs_function>
+    <fcs_function name="harness/ap/bank-peak-rad">
+      <function>
+        <ifthen>
+          <eq><p>harness/ap/command-epoch</p><p>harness/ap/epoch-seen</p></eq>
+          <max><p>harness/ap/bank-peak-rad</p><abs><p>attitude/phi-rad</p></abs></max>
+          <abs><p>attitude/phi-rad</p></abs>
+        </ifthen>
+      </function>
+    </fcs_function>
+    <fcs_function name="harness/ap/epoch-seen">
+      <function><p>harness/ap/command-epoch</p></function>
+    </fcs_function>
     <fcs_function name="harness/ap/due">
       <function><eq><p>harness/ap/phase</p><v>0</v></eq></function>
     </fcs_function>

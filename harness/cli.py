@@ -1,24 +1,27 @@
-"""Command line: ``harness run``, ``check``, ``view``, ``snapshot``, ``bench``, ``gains``, ``sweep``, ``baseline``, ``reference``.
+"""The command line: ``harness run``, ``check``, ``view``, ``snapshot``, ``bench``, ``gains``,
+``sweep``, ``baseline``, ``reference``.
 
 Exit status: 0 when the run completed and its [expect] holds, 1 when it does
-not (or the run failed), 2 on bad input (with a message, never a traceback).
+not (or the run failed), 2 on bad input (with a message, never a traceback),
+3 when this machine lacks what the command needs (a display, Vulkan),
+130 / 143 when interrupted by SIGINT / SIGTERM.
 """
 
 import argparse
+import contextlib
 import os
 import signal
-import subprocess
 import sys
-import tempfile
+import threading
 import time
 from pathlib import Path
 
-from harness.scenario import load_scenario
-from harness.simulation import MODES, WORLD_MODES
-from harness.schema import ABSENT, ConfigError, Problem
+from harness.config.schema import ABSENT, ConfigError, Problem
+from harness.output.progress import campaign_progress, progress_printer
+from harness.output.text import printable
+from harness.sim.setup import MODES, WORLDS
 
-EXIT_OK, EXIT_EXPECT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-EXIT_SKIPPED = 3  # snapshot: no Vulkan renderer on this machine
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_UNAVAILABLE = 0, 1, 2, 3
 
 
 class _Parser(argparse.ArgumentParser):
@@ -27,55 +30,110 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def _progress_printer(label: str):
-    if not sys.stderr.isatty():
-        return None
-    start = time.monotonic()
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
 
-    def show(fraction: float):
-        elapsed = time.monotonic() - start
-        sys.stderr.write(f"\r{label}: {fraction:6.1%}  {elapsed:6.1f} s")
-        sys.stderr.flush()
-        if fraction >= 1.0:
-            sys.stderr.write("\n")
-
-    return show
+    try:
+        return version("deconfliction-harness")
+    except PackageNotFoundError:  # run from a source tree without installing
+        return "unknown (not installed)"
 
 
-def _terminate(signum, frame):
-    # SIGTERM unwinds like SIGINT does, so recordings are closed, not truncated
-    raise SystemExit(128 + signum)
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived; ``status`` is the exit status it asks for (an interrupt, so
+    what catches Exception, such as one campaign run's error handling, lets it through)."""
+
+    def __init__(self, signum: int):
+        self.status = 128 + signum
+        super().__init__(signal.Signals(signum).name)
 
 
-def _interrupted_status(exc) -> int:
-    """Exit status of a run stopped by SIGTERM (128 + 15) or SIGINT (130)."""
-    return exc.code if isinstance(exc, SystemExit) and isinstance(exc.code, int) else 130
+@contextlib.contextmanager
+def interrupts():
+    """SIGINT and SIGTERM raise :class:`Interrupted` once; from then on both are ignored, so
+    the cleanup that follows (closing a recording, stopping workers) cannot be cut short."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
 
 
 def cmd_run(args) -> int:
-    from harness.run import run_scenario
-    from harness.files import write_json_atomic
-    from harness.summary import render
+    from harness.config.scenario import load_scenario
+    from harness.output.files import RunFolder, write_json_atomic
+    from harness.results.console import render
+    from harness.results.convergence import render_step_check
+    from harness.run import check_step, fly, record_every_ticks
+    from harness.sim.setup import prepare_run
 
     scenario = load_scenario(args.scenario, args.set)
+    setup = prepare_run(scenario, args.mode, str(args.scenario), args.set)
+    record = not args.no_record
+    if record:
+        record_every_ticks(setup, args.record_rate)  # a bad rate is bad input, before anything is written
     started = time.monotonic()
-    progress = _progress_printer(scenario.name)
-    out_dir = Path(args.out) / scenario.name
-    record_dir = None if args.no_record else out_dir
-    signal.signal(signal.SIGTERM, _terminate)
-    try:
-        summary = run_scenario(scenario, args.mode, str(args.scenario), args.set, progress=progress, record_dir=record_dir, record_rate_hz=args.record_rate)
-    except (KeyboardInterrupt, SystemExit) as exc:
-        kept = f"; {out_dir / 'recording.interrupted.rrd'} is closed and complete up to the interruption" if record_dir else ""
-        print(f"\nharness: interrupted; no summary written{kept}", file=sys.stderr)
-        return _interrupted_status(exc)
-    if progress is not None:
-        progress(1.0)
-    write_json_atomic(out_dir / "summary.json", summary)
+    folder = RunFolder(Path(args.out), scenario.name)
+    progress = progress_printer(scenario.name)
+    with interrupts():  # the cleanup below runs with further signals ignored
+        try:
+            summary = fly(setup, progress=progress, record_dir=folder.staging if record else None, record_rate_hz=args.record_rate)
+            step = check_step(setup, summary, progress_printer(f"{scenario.name} at twice the rates")) if args.check_step else None
+            write_json_atomic(folder.staging / "summary.json", summary.to_json())
+            if step is not None:
+                write_json_atomic(folder.staging / "step_check.json", step.to_json())
+            folder.commit()
+        except Interrupted as exc:
+            return _interrupted_run(folder, exc)
+        except BaseException:
+            folder.abandon({"recording.error.rrd": "recording.error.rrd"})
+            raise
     print(render(summary))
-    wrote = "summary.json" + (" and recording.rrd" if record_dir else "")
-    print(f"\nwrote {out_dir}/{wrote}  ({time.monotonic() - started:.1f} s wall)")
-    return EXIT_OK if summary["expect"]["passed"] else EXIT_EXPECT_FAILED
+    if step is not None:
+        print("\n" + render_step_check(step))
+    wrote = "summary.json" + (" and recording.rrd" if record else "") + (" and step_check.json" if step else "")
+    print(f"\nwrote {printable(folder.target)}/{wrote}  ({time.monotonic() - started:.1f} s wall)")
+    passed = summary.expect.passed and (step is None or step.converged)
+    return EXIT_OK if passed else EXIT_FAILED
+
+
+def _interrupted_run(folder, exc: Interrupted) -> int:
+    if folder.committed:  # the signal came after the run's files were in place
+        print(f"\nharness: interrupted after the run finished; {printable(folder.target)} holds its summary", file=sys.stderr)
+        return exc.status
+    kept = folder.abandon({"recording.interrupted.rrd": "recording.interrupted.rrd"})
+    note = f"; {printable(kept[0])} is closed and complete up to the interruption" if kept else ""
+    print(f"\nharness: interrupted; no summary written, {printable(folder.target)} is as it was{note}", file=sys.stderr)
+    return exc.status
+
+
+def cmd_check(args) -> int:
+    from harness.config.scenario import load_scenario
+    from harness.sim.setup import prepare_run
+
+    scenario = load_scenario(args.scenario, args.set)
+    setup = prepare_run(scenario, args.mode, str(args.scenario), args.set)
+    flown = setup.flown
+    how = "" if args.mode == "unicycle" else f"; flown for {flown.simulation.duration_s:g} s by {', '.join(sorted(set(setup.agents.aircraft)))}"
+    print(printable(f"{args.scenario}: ok for {args.mode} ({len(scenario.agents)} agents, {scenario.simulation.duration_s:g} s, law {scenario.law.kind}{how})"))
+    return EXIT_OK
+
+
+def cmd_reference(args) -> int:
+    from harness.config.reference import scenario_reference, sweep_reference
+
+    print(scenario_reference() if args.what == "scenario" else sweep_reference())
+    return EXIT_OK
 
 
 def _recording_of(run_dir: str) -> Path:
@@ -91,56 +149,101 @@ def _rerun_binary() -> str:
     return str(exe) if exe.exists() else "rerun"
 
 
+def _has_display() -> bool:
+    return sys.platform in ("darwin", "win32") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 def cmd_view(args) -> int:
+    import subprocess
+
     recording = _recording_of(args.run)
-    return subprocess.call([_rerun_binary(), str(recording)], env=dict(os.environ, RERUN_ANALYTICS="0"))
+    env = dict(os.environ, RERUN_ANALYTICS="0")
+    if args.web:
+        print(f"serving {printable(recording)} to a browser at http://127.0.0.1:{args.port} (listening on 127.0.0.1 only); Ctrl-C stops", file=sys.stderr)
+        cmd = [_rerun_binary(), "--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.port), str(recording)]
+        return _viewer_status(subprocess.call(cmd, env=env))
+    if not _has_display():
+        print(
+            "harness view: no display here (neither DISPLAY nor WAYLAND_DISPLAY is set), so the native viewer cannot open.\n"
+            f"  In a browser instead: harness view {printable(args.run)} --web   (then open http://127.0.0.1:{args.port}, via an SSH tunnel if remote)\n"
+            f"  Or copy {printable(recording)} to a machine with a display and run `rerun` there.",
+            file=sys.stderr,
+        )
+        return EXIT_UNAVAILABLE
+    return _viewer_status(subprocess.call([_rerun_binary(), "--bind", "127.0.0.1", str(recording)], env=env))
+
+
+def _viewer_status(code: int) -> int:
+    if code in (0, -signal.SIGINT, 130):
+        return EXIT_OK
+    print(f"harness view: the Rerun viewer exited with status {code} (its own message is above)", file=sys.stderr)
+    return EXIT_UNAVAILABLE
 
 
 def cmd_snapshot(args) -> int:
     """A PNG of the recording at its end (or at --time) through the headless viewer."""
-    from harness.recording import snapshot_blueprint, static_scene
+    import subprocess
+    import tempfile
+
+    from harness.recording.snapshot import UnreadableRecording, snapshot_blueprint, static_scene
 
     recording = _recording_of(args.run)
+    size = args.size.lower().split("x")
+    if len(size) != 2 or not all(p.isdigit() and 0 < int(p) <= 8192 for p in size):
+        raise ConfigError("--size", [Problem("", args.size, "WIDTHxHEIGHT in pixels, each 1-8192, e.g. 1600x900")])
     out = Path(args.output) if args.output else recording.with_name("snapshot.png")
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / "scene.rrd"
-        look_at, extent = static_scene(recording, source, args.time)
+        try:
+            look_at, extent = static_scene(recording, source, args.time)
+        except UnreadableRecording as exc:
+            raise ConfigError(str(recording), [Problem("", ABSENT, str(exc).split(": ", 1)[1])]) from None
         blueprint = Path(tmp) / "snapshot.rbl"
         snapshot_blueprint(blueprint, look_at, extent)
         shot = subprocess.run(
-            [_rerun_binary(), "--headless", "--renderer", "vulkan", "--screenshot-to", str(out), "--window-size", args.size, str(source), str(blueprint)],
+            [_rerun_binary(), "--headless", "--bind", "127.0.0.1", "--renderer", "vulkan", "--screenshot-to", str(out), "--window-size", args.size, str(source), str(blueprint)],
             capture_output=True, text=True, env=dict(os.environ, RERUN_ANALYTICS="0"), timeout=300,
         )
     if shot.returncode != 0 or not out.exists():
-        print(
-            "harness: the headless viewer could not render (it needs Vulkan: `apt-get install mesa-vulkan-drivers libvulkan1`)\n"
-            + "\n".join(shot.stderr.strip().splitlines()[-3:]),
-            file=sys.stderr,
-        )
-        return EXIT_SKIPPED
-    print(f"wrote {out}")
+        cause = _viewer_cause(shot.stderr) or f"exit status {shot.returncode}, no message"
+        vulkan = any(word in cause.lower() for word in ("vulkan", "adapter", "wgpu", "gpu"))
+        hint = " It needs a Vulkan driver: on Debian, `apt-get install mesa-vulkan-drivers libvulkan1` (software rendering will do)." if vulkan else ""
+        print(f"harness snapshot: the headless viewer could not render.{hint}\nits message: {printable(cause)}", file=sys.stderr)
+        return EXIT_UNAVAILABLE
+    print(f"wrote {printable(out)}")
     return EXIT_OK
 
 
-def cmd_check(args) -> int:
-    scenario = load_scenario(args.scenario, args.set)
-    print(f"{args.scenario}: ok ({len(scenario.agents)} agents, {scenario.simulation.duration_s:g} s, law {scenario.law.kind})")
-    return EXIT_OK
+def _viewer_cause(stderr: str) -> str:
+    """The line of the viewer's output that says what went wrong (a panic, an error), colours stripped."""
+    import re
 
-
-def cmd_reference(args) -> int:
-    from harness.reference import scenario_reference
-
-    print(scenario_reference())
-    return EXIT_OK
+    lines = [re.sub(r"\x1b\[[0-9;]*m", "", line).strip() for line in stderr.splitlines()]
+    for marker in ("panicked at", "error", "Error"):
+        found = [line for line in lines if marker in line]
+        if found:
+            return found[0]
+    useful = [line for line in lines if line and not line.startswith(("Troubleshooting", "Report bugs"))]
+    return useful[-1] if useful else ""
 
 
 def cmd_bench(args) -> int:
     from harness.bench import bench_6dof, bench_record, bench_sweep
 
+    problems = []
+    if args.sizes is not None and any(n < 1 for n in args.sizes):
+        problems.append(Problem("--sizes", args.sizes, "fleet sizes >= 1"))
+    if args.repeats < 1:
+        problems.append(Problem("--repeats", args.repeats, "a number of repeats >= 1"))
+    if args.duration is not None and not 0 < args.duration <= 3600:
+        problems.append(Problem("--duration", args.duration, "simulated seconds > 0 and <= 3600"))
+    if args.runs < 1 or args.workers < 1:
+        problems.append(Problem("--runs/--workers", [args.runs, args.workers], "integers >= 1"))
+    if problems:
+        raise ConfigError("harness bench", problems)
     duration = {} if args.duration is None else {"duration_s": args.duration}  # else each benchmark's own
     if args.what == "record":
-        bench_record(aircraft=args.aircraft, repeats=args.repeats, **duration)
+        bench_record(sizes=args.sizes, aircraft=args.aircraft, repeats=args.repeats, **duration)
     elif args.what == "sweep":
         bench_sweep(runs=args.runs, workers=args.workers)
     else:
@@ -149,162 +252,70 @@ def cmd_bench(args) -> int:
 
 
 def cmd_gains(args) -> int:
-    import dataclasses
-    import warnings
+    from harness.gains.command import gains_command
 
-    from aircraft.linear_model import linearize
-    from harness.gain_analysis import analyse, design_points
-    from harness.gain_design import DesignError, design_gains
-    from harness.gain_report import render, write_report
-    from harness.profiles import PROFILE_DIR, Gains, available_profiles, load_profile, write_gains
-
-    if args.aircraft not in available_profiles():
-        raise ConfigError("harness gains", [Problem("AIRCRAFT", args.aircraft, f"one of {', '.join(available_profiles())}")])
-    profile = load_profile(args.aircraft)
-    overrides = {}
-    names = {f.name for f in dataclasses.fields(Gains)}
-    for item in args.set or []:
-        key, sep, value = item.partition("=")
-        try:
-            if not sep or key not in names:
-                raise ValueError
-            overrides[key] = float(value)
-        except ValueError:
-            raise ConfigError("--set", [Problem(key, value if sep else ABSENT, f"NAME=NUMBER with NAME one of {', '.join(sorted(names))}")]) from None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # python-control's notes on discrete-time margins and unused signals
-        cruise = design_points(profile)[1]
-        try:
-            design = design_gains(linearize(profile.jsbsim_model(), cruise), profile.design, profile.gains.pitch_max_deg)
-        except DesignError as exc:
-            raise ConfigError(str(PROFILE_DIR / f"{profile.name}.toml"), [Problem(f"design.{exc.key}", exc.value, exc.expected)]) from None
-        gains = design.gains if args.write else dataclasses.replace(profile.gains, **overrides)
-        if args.write and overrides:
-            gains = dataclasses.replace(gains, **overrides)
-        analysis = analyse(profile, profile.autopilot_gains(gains), progress=_progress_printer(f"gains {profile.name}"))
-    analysis = dataclasses.replace(analysis, profile=dataclasses.replace(profile, gains=gains))  # the report shows what was judged
-    print(render(analysis, design))
-    out = write_report(analysis, design, Path(args.out) / profile.name)
-    print(f"report: {out}")
-    if args.write:
-        if not analysis.passed:
-            print(f"harness gains: the designed gains fail their checks; {PROFILE_DIR / (profile.name + '.toml')} left unchanged", file=sys.stderr)
-            return EXIT_EXPECT_FAILED
-        path = PROFILE_DIR / f"{profile.name}.toml"
-        write_gains(path, gains, f"designed by `harness gains {profile.name} --write` from [design]")
-        print(f"gains written to {path}")
-    return EXIT_OK if analysis.passed else EXIT_EXPECT_FAILED
-
-
-def _campaign_progress(label: str):
-    """``show(done, total, failed)``: a live line on a terminal, a line per tenth otherwise."""
-    start = time.monotonic()
-    tty = sys.stderr.isatty()
-    last = [-1]
-
-    def show(done: int, total: int, failed: int):
-        elapsed = time.monotonic() - start
-        tenth = (10 * done) // max(total, 1)
-        if not tty and tenth == last[0] and done < total:
-            return
-        last[0] = tenth
-        text = f"{label}: {done}/{total} runs ({failed} not completed)  {elapsed:6.1f} s"
-        sys.stderr.write(("\r" + text) if tty else text + "\n")
-        if tty and done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-    return show
+    return gains_command(args.aircraft, args.set or [], args.write, Path(args.out), progress_printer(f"gains {args.aircraft}"))
 
 
 def cmd_sweep(args) -> int:
-    from harness.campaign_stats import aggregate
-    from harness.sweep import CampaignAborted, DaskExecutor, LocalExecutor, load_campaign, run_campaign
-    from harness.sweep_report import table, write_plots, write_report, write_tables
+    from harness.campaigns.executors import CampaignAborted, executor_for
+    from harness.campaigns.report import print_outcome, write_outputs
+    from harness.campaigns.runner import run_campaign
+    from harness.campaigns.sweep import load_sweep
 
-    campaign = load_campaign(args.file)
-    if args.workers < 1:
-        raise ConfigError("--workers", [Problem("", args.workers, "a number of processes >= 1")])
-    executor = DaskExecutor(args.scheduler) if args.scheduler else LocalExecutor(args.workers)
+    campaign = load_sweep(args.file)
     out_dir = Path(args.out) / campaign.name
-    signal.signal(signal.SIGTERM, _terminate)
-    try:
-        rows, ran = run_campaign(campaign, out_dir, executor, progress=_campaign_progress(f"sweep {campaign.name}"))
-    except (KeyboardInterrupt, SystemExit, CampaignAborted) as exc:
-        done = len(list((out_dir / "runs").glob("*.json")))
-        why = f"stopped: {exc}" if isinstance(exc, CampaignAborted) else "interrupted"
-        print(f"\nharness sweep: {why}; {done} finished runs are kept in {out_dir / 'runs'}: run the same command to resume", file=sys.stderr)
-        if isinstance(exc, CampaignAborted):
-            return EXIT_EXPECT_FAILED
-        return _interrupted_status(exc)
-    points = aggregate(rows, campaign.keys)
-    write_tables(campaign, rows, points, out_dir)
-    plots = write_plots(campaign, rows, points, out_dir)
-    write_report(campaign, rows, points, out_dir, plots)
-    print(f"sweep {campaign.name}: {len(rows)} runs ({ran} run now, {len(rows) - ran} from a previous pass), mode {campaign.mode}")
-    print(table(campaign, points))
-    bad = [r for r in rows if r["status"] != "completed"]
-    for r in bad[:10]:
-        print(f"  run {r['index']} {r['status']}: {r['error']}")
-    if len(bad) > 10:
-        print(f"  ... and {len(bad) - 10} more (results.csv)")
-    print(f"wrote {out_dir / 'results.csv'}, aggregate.csv, report.md" + (f", {len(plots)} plot(s)" if plots else ""))
-    return EXIT_OK if not bad else EXIT_EXPECT_FAILED
+    executor = executor_for(args.workers, args.scheduler)
+    with interrupts():  # the executor stops its workers with further signals ignored
+        try:
+            rows, ran = run_campaign(campaign, out_dir, executor, progress=campaign_progress(f"sweep {campaign.name}"))
+        except (Interrupted, CampaignAborted) as exc:
+            done = len(list((out_dir / "runs").glob("*.json")))
+            why = f"stopped: {exc}" if isinstance(exc, CampaignAborted) else "interrupted"
+            print(f"\nharness sweep: {why}; {done} finished runs are kept in {printable(out_dir / 'runs')}: run the same command to resume", file=sys.stderr)
+            return EXIT_FAILED if isinstance(exc, CampaignAborted) else exc.status
+    outputs = write_outputs(campaign, rows, out_dir)
+    return print_outcome(campaign, rows, ran, outputs)
 
 
 def cmd_baseline(args) -> int:
-    from harness.baseline import MODES, compare, diff_table, fly_all, read_baselines, shipped_scenarios, write_baselines
-    from harness.sweep import LocalExecutor
+    from harness.campaigns.baseline import baseline_command
 
-    scenarios = shipped_scenarios()
-    if args.scenario:
-        known = {p.stem: p for p in scenarios}
-        unknown = [n for n in args.scenario if n not in known]
-        if unknown:
-            raise ConfigError("--scenario", [Problem("", n, f"one of {', '.join(known)}") for n in unknown])
-        scenarios = [known[n] for n in args.scenario]
-    modes = args.mode or list(MODES)
-    if args.action == "update" and args.set:
-        raise ConfigError("--set", [Problem("", " ".join(args.set), "no overrides for update: a baseline records the shipped scenarios as they are")])
-    measured = fly_all(LocalExecutor(args.workers), scenarios, modes, args.set or (), progress=_campaign_progress(f"baseline {args.action}"))
-    if args.action == "update":
-        for path in write_baselines(measured):
-            print(f"wrote {path}")
-        return EXIT_OK
-    baselines = {name: {m: v for m, v in modes_.items() if m in modes} for name, modes_ in read_baselines().items() if name in {p.stem for p in scenarios}}
-    verdicts = compare(baselines, measured)
-    print(diff_table(verdicts))
-    failed = [v for v in verdicts if not v.ok]
-    print(f"baseline check: {len(verdicts) - len(failed)} of {len(verdicts)} hold" + (f"; {len(failed)} FAIL" if failed else ""))
-    return EXIT_OK if not failed else EXIT_EXPECT_FAILED
+    return baseline_command(args)
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="harness", description="Validation harness for the Roelofsen-Martinoli-Gillet deconfliction law.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser.add_argument("--version", action="version", version=f"harness {_version()}")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
     def scenario_args(p):
-        p.add_argument("scenario", help="scenario file (.toml)")
+        p.add_argument("scenario", help="scenario file (.toml), or a run's summary.json")
         p.add_argument(
-            "--set",
-            action="append",
-            default=[],
-            metavar="KEY=VALUE",
+            "--set", action="append", default=[], metavar="KEY=VALUE",
             help="override a scenario key by its path in the file, e.g. law.K_per_s=0.8 or agents[1].v_min_mps=1.0 (repeatable)",
         )
+        p.add_argument("--mode", choices=MODES, default="unicycle", help="unicycle (the paper's model), 6dof (JSBSim aircraft) or twin (both, compared); default unicycle")
 
-    run = sub.add_parser("run", help="fly a scenario and write OUT/<name>/summary.json")
+    run = sub.add_parser("run", help="fly a scenario and write OUT/<name>/summary.json and recording.rrd")
     scenario_args(run)
-    run.add_argument("--mode", choices=MODES, default="unicycle", help="unicycle (the paper's model), 6dof (JSBSim aircraft) or twin (both, compared); default unicycle")
     run.add_argument("--out", default="runs", help="output directory (default: runs)")
     run.add_argument("--no-record", action="store_true", help="do not write OUT/<name>/recording.rrd")
+    run.add_argument("--record-rate", type=int, metavar="HZ", help="recorded samples per second (default: the law rate, 20 Hz; the tick rate, 120 Hz, is full rate)")
     run.add_argument(
-        "--record-rate", type=int, metavar="HZ", help="recorded samples per second (default: the law rate, 20 Hz; the tick rate, 120 Hz, is full rate)"
+        "--check-step", action="store_true",
+        help="fly again at twice the tick, law and autopilot rates and report how far every headline figure moves (exit 1 beyond its tolerance)",
     )
     run.set_defaults(func=cmd_run)
 
+    check = sub.add_parser("check", help="validate a scenario for a mode without flying it")
+    scenario_args(check)
+    check.set_defaults(func=cmd_check)
+
     view = sub.add_parser("view", help="open a run's recording in the Rerun viewer")
     view.add_argument("run", help="run directory (runs/<name>) or .rrd file")
+    view.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1 instead of opening a window (no display needed)")
+    view.add_argument("--port", type=int, default=9090, help="the web viewer's port (default 9090)")
     view.set_defaults(func=cmd_view)
 
     snap = sub.add_parser("snapshot", help="write a PNG of a run's recording through the headless viewer")
@@ -314,18 +325,14 @@ def make_parser() -> argparse.ArgumentParser:
     snap.add_argument("--size", default="1600x900", help="window size (default 1600x900)")
     snap.set_defaults(func=cmd_snapshot)
 
-    check = sub.add_parser("check", help="validate a scenario file without running it")
-    scenario_args(check)
-    check.set_defaults(func=cmd_check)
-
-    bench = sub.add_parser("bench", help="performance benchmarks (wall time)")
+    bench = sub.add_parser("bench", help="performance benchmarks (CPU and wall time, as ratios in one process)")
     bench.add_argument(
         "what", choices=("6dof", "record", "sweep"),
         help="6dof: bare JSBSim stepping against the full harness; record: the cost of recording; sweep: parallel speed-up of a 6-DOF campaign",
     )
-    bench.add_argument("--runs", type=int, default=8, help="sweep: runs in the campaign (default 8)")
+    bench.add_argument("--runs", type=int, default=24, help="sweep: runs in the campaign (default 24: enough that starting the workers does not dominate)")
     bench.add_argument("--workers", type=int, default=2, help="sweep: processes to compare against one (default 2)")
-    bench.add_argument("--sizes", type=int, nargs="+", default=[1, 10, 50], metavar="N", help="fleet sizes (default 1 10 50)")
+    bench.add_argument("--sizes", type=int, nargs="+", default=None, metavar="N", help="fleet sizes (default: 6dof 1 10 50; record 10)")
     bench.add_argument("--aircraft", default="aerosonde", help="aircraft profile (default aerosonde)")
     bench.add_argument("--duration", type=float, metavar="S", help="simulated seconds per run (default 30; record: 300)")
     bench.add_argument("--repeats", type=int, default=3, help="best of this many runs (default 3)")
@@ -347,27 +354,66 @@ def make_parser() -> argparse.ArgumentParser:
 
     base = sub.add_parser("baseline", help="record (update) or check the separation margins of every shipped scenario")
     base.add_argument("action", choices=("update", "check"))
-    base.add_argument("--mode", action="append", choices=WORLD_MODES, help="only this mode (repeatable; default both)")
+    base.add_argument("--mode", action="append", choices=WORLDS, help="only this mode (repeatable; default both)")
     base.add_argument("--scenario", action="append", metavar="NAME", help="only this shipped scenario (repeatable)")
     base.add_argument("--set", action="append", metavar="KEY=VALUE", help="check: fly every scenario with this override, e.g. law.Ra_m=2")
     base.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
+    base.add_argument("--check-step", action="store_true", help="check: also fly each at twice the rates and fail where a scenario recorded as converged no longer is")
     base.set_defaults(func=cmd_baseline)
 
-    ref = sub.add_parser("reference", help="print the scenario file reference (Markdown)")
+    ref = sub.add_parser("reference", help="print a file reference (Markdown), generated from the schema")
+    ref.add_argument("what", nargs="?", choices=("scenario", "sweep"), default="scenario", help="which file (default: scenario)")
     ref.set_defaults(func=cmd_reference)
     return parser
 
 
+class _QuietPipe:
+    """stdout that stops writing, silently, once the reader has gone (``harness run ... | head``)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.broken = False
+
+    def write(self, text):
+        if not self.broken:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self.broken = True
+        return len(text)
+
+    def flush(self):
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self.broken = True
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
 def main(argv=None) -> int:
-    args = make_parser().parse_args(argv)
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_OK
+    stdout, sys.stdout = sys.stdout, _QuietPipe(sys.stdout)
     try:
         return args.func(args)
     except ConfigError as exc:
-        print(exc.render(), file=sys.stderr)
+        print("\n".join(printable(line) for line in exc.render().split("\n")), file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:  # e.g. an output directory that cannot be written
-        print(f"harness: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"harness: {printable(where)}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Interrupted) as exc:
         print("\nharness: interrupted; nothing partial was written", file=sys.stderr)
-        return 130
+        return exc.status if isinstance(exc, Interrupted) else 130
+    finally:
+        broken = getattr(sys.stdout, "broken", False)
+        sys.stdout = stdout
+        if broken:  # keep the interpreter's own flush at exit quiet as well
+            os.dup2(os.open(os.devnull, os.O_WRONLY), stdout.fileno())

@@ -16,7 +16,7 @@ import pytest
 from aircraft import jsbsim_autopilot as ap
 from aircraft.geodesy import FT_M
 from controllers.autopilot import AutopilotState, Measurements, autopilot_step
-from harness.profiles import available_profiles
+from harness.config.profiles import available_profiles
 
 from conftest import jsbsim_fleet
 

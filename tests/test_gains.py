@@ -1,6 +1,7 @@
 """Gain validation: linear models from JSBSim, margins with python-control, linear against JSBSim."""
 
 import dataclasses
+import re
 import shutil
 import warnings
 
@@ -8,11 +9,13 @@ import control as ct
 import numpy as np
 import pytest
 
-from harness.cli import main
-from harness.gain_analysis import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, STEP_AGREEMENT, analyse, analyse_point, design_points
-from harness.gain_design import DesignError, design_gains
-from harness.loops import margins
-from harness.profiles import PROFILE_DIR, available_profiles, load_profile, load_profile_file, write_gains
+from harness.config.profiles import PROFILE_DIR, available_profiles, load_profile, load_profile_file, write_gains
+from harness.gains.analysis import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, STEP_AGREEMENT, STEP_WINDOW_S, analyse, analyse_point, design_points
+from harness.gains.design import DesignError, design_gains
+from harness.gains.loops import margins
+from harness.gains.report import FIGURES
+
+from conftest import cli
 
 AIRCRAFT = available_profiles()
 
@@ -122,26 +125,69 @@ def test_profile_gains_round_trip(tmp_path):
     assert [b for b in before if not b.startswith("[gains]")] == [a for a in after if not a.startswith("[gains]")]  # comments kept
 
 
-def test_gains_cli_rejects_bad_input(capsys):
-    assert main(["gains", "no_such_aircraft"]) == 2
-    assert "no_such_aircraft" in capsys.readouterr().err
-    assert main(["gains", "aerosonde", "--set", "roll_kpp=1"]) == 2
-    err = capsys.readouterr().err
-    assert "roll_kpp" in err and "roll_kp" in err
+def test_gains_cli_rejects_bad_input():
+    code, _, err = cli("gains", "no_such_aircraft")
+    assert code == 2 and "no_such_aircraft" in err
+    code, _, err = cli("gains", "aerosonde", "--set", "roll_kpp=1")
+    assert code == 2 and "roll_kpp" in err and "roll_kp" in err
+    code, _, err = cli("gains", "aerosonde", "--set", "roll_kp=-1")
+    assert code == 2 and ">= 0" in err
 
 
-def test_gains_cli_writes_a_report(tmp_path, capsys):
-    assert main(["gains", "aerosonde", "--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
-    assert "gains of aerosonde: PASS" in out
+def test_gains_cli_writes_a_report(tmp_path):
+    code, out, _ = cli("gains", "aerosonde", "--out", tmp_path)
+    assert code == 0 and "gains of aerosonde: PASS" in out
     report = tmp_path / "aerosonde" / "report.md"
     text = report.read_text()
     assert "![Bode](bode.png)" in text and "PASS" in text
     for png in ("bode.png", "steps.png", "linear_vs_jsbsim.png"):
         assert (tmp_path / "aerosonde" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # every Markdown table is well formed: each row has its header's cells (a bare | would add one)
+    tables = [[line for line in block.splitlines() if line.startswith("|")] for block in text.split("\n\n")]
+    for rows in (t for t in tables if t):
+        cells = [len(re.split(r"(?<!\\)\|", row)) for row in rows]
+        assert len(set(cells)) == 1, rows[0]
+    assert "closed loop \\|z\\|max" in text
     # a failing gain set exits 1 and says why
-    assert main(["gains", "aerosonde", "--out", str(tmp_path), "--set", f"roll_kp={load_profile('aerosonde').gains.roll_kp * 25}"]) == 1
-    assert "roll loop" in capsys.readouterr().out
+    code, out, _ = cli("gains", "aerosonde", "--out", tmp_path, "--set", f"roll_kp={load_profile('aerosonde').gains.roll_kp * 25}")
+    assert code == 1 and "roll loop" in out
+
+
+@pytest.mark.parametrize("name", AIRCRAFT)
+def test_step_metrics_are_read_against_the_window_value(analyses, name):
+    for p in analyses[name].points:
+        for lp in p.loops:
+            if lp.T is None:
+                continue
+            t = np.arange(0.0, STEP_WINDOW_S, lp.T.dt)
+            y = np.asarray(ct.step_response(lp.T, t).outputs).ravel()
+            # independently: the overshoot of the plotted step over its value at the window's end
+            expected = max(0.0, (y.max() - y[-1]) / abs(y[-1]) * 100)
+            assert lp.overshoot_pct == pytest.approx(expected, abs=1e-6)  # the same samples: rounding only
+            assert lp.final_over_command == pytest.approx(y[-1])
+            if lp.loop == "pitch":
+                assert lp.overshoot_pct < 10.0  # once reported as 90 %, against a DC gain the window never reaches
+
+
+@pytest.mark.parametrize("figure", sorted(FIGURES))
+def test_the_report_plots_label_their_axes(analyses, figure):
+    import matplotlib.pyplot as plt
+
+    fig = FIGURES[figure](analyses["aerosonde"])
+    axes = fig.axes
+    assert axes and all(ax.get_title() for ax in axes if ax.get_subplotspec().is_first_row())
+    bottom = [ax for ax in axes if ax.get_subplotspec().is_last_row()]
+    first = [ax for ax in axes if ax.get_subplotspec().is_first_col()]
+    assert all(ax.get_xlabel() for ax in bottom)
+    assert all(ax.get_ylabel() for ax in first)
+    for ax in bottom + first:  # units on every axis that is labelled
+        for label in (ax.get_xlabel(), ax.get_ylabel()):
+            assert not label or "(" in label, label
+    if figure == "bode.png":
+        # each loop's margins are drawn where they are read (bars of width 2 at the crossovers)
+        bars = [line for ax in axes for line in ax.get_lines() if line.get_linewidth() == 2]
+        assert len(bars) >= len(analyses["aerosonde"].points) * 3
+    plt.close(fig)
 
 
 def test_an_unreachable_design_target_names_its_key(analyses):

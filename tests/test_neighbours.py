@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from harness.neighbours import NeighbourFinder
+from harness.sim.neighbours import NeighbourFinder
 
 
 def test_sparse_and_dense_pairs_are_identical():

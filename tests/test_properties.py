@@ -13,13 +13,15 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from harness.encounters import random_airspace
+from harness.config.encounters import random_airspace
 from harness.run import run_scenario
-from harness.scenario import load_scenario, scenario_from_table
+from harness.config.scenario import scenario_from_table
 
-from conftest import ROOT
+from conftest import REGRESSION, fly
 
-REGRESSION = ROOT / "tests" / "regressions" / "turn_limited_15dps_seed6.toml"
+# One tick per law step: a held command moves the unicycle along one exact arc whether it
+# is split into six ticks or not (rounding only), and separation is observed at law steps.
+TICK_HZ = 20
 
 
 @settings(max_examples=25, suppress_health_check=[HealthCheck.too_slow])
@@ -27,24 +29,24 @@ REGRESSION = ROOT / "tests" / "regressions" / "turn_limited_15dps_seed6.toml"
 @example(seed=6, n_agents=3)  # the case that intrudes once turn rate is limited
 @example(seed=12, n_agents=4)
 def test_random_encounters_never_intrude_under_the_papers_assumptions(seed, n_agents):
-    summary = run_scenario(scenario_from_table(random_airspace(seed, n_agents)))
-    assert summary["intrusions"] == 0, summary["pairs"][0]
-    assert summary["min_margin_m"] > 0.0
+    summary = run_scenario(scenario_from_table(random_airspace(seed, n_agents, tick_rate_hz=TICK_HZ)))
+    assert summary.intrusions == 0, summary.pairs[0]
+    assert summary.min_margin_m > 0.0
 
 
 def test_turn_rate_limit_counterexample_intrudes_and_only_because_of_the_limit():
-    limited = run_scenario(load_scenario(REGRESSION))
-    assert limited["intrusions"] == 1
-    assert limited["closest_pair"] == ["a0", "a1"]
-    assert limited["min_margin_m"] < 0.0
-    assert not limited["expect"]["passed"]  # the file's own [expect] records the failure
+    limited = fly(REGRESSION)
+    assert limited.intrusions == 1
+    assert limited.closest_pair == ("a0", "a1")
+    assert limited.min_margin_m < 0.0
+    assert not limited.expect.passed  # the file's own [expect] records the failure
 
     raw = tomllib.loads(REGRESSION.read_text())
     free = copy.deepcopy(raw)
     del free["agent_defaults"]["turn_rate_limit_dps"]
     unlimited = run_scenario(scenario_from_table(free))
-    assert unlimited["intrusions"] == 0
-    assert unlimited["min_margin_m"] > 3.0  # measured 3.45 m: the limit costs > 3.8 m of margin
+    assert unlimited.intrusions == 0
+    assert unlimited.min_margin_m > 3.0  # measured 3.45 m: the limit costs > 3.8 m of margin
 
 
 @pytest.mark.slow
@@ -59,7 +61,7 @@ def test_tight_turn_rate_limits_report(capsys):
     rows = {}
     for limit in limits:
         rows[limit] = sum(
-            run_scenario(scenario_from_table(random_airspace(seed, 2 + seed % 5, turn_rate_limit_dps=limit)))["intrusions"] > 0
+            run_scenario(scenario_from_table(random_airspace(seed, 2 + seed % 5, turn_rate_limit_dps=limit, tick_rate_hz=TICK_HZ))).intrusions > 0
             for seed in range(20)
         )
     with capsys.disabled():

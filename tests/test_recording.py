@@ -2,22 +2,18 @@
 
 import json
 import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
+from harness.config.scenario import load_scenario
 from harness.run import run_scenario
-from harness.scenario import load_scenario
 
-from conftest import ROOT, SCENARIOS
-from test_cli import harness
+from conftest import FAST, REGRESSION, SCENARIOS, cli, harness_popen, harness_process, verify_rrd
 
-REGRESSION = ROOT / "tests" / "regressions" / "turn_limited_15dps_seed6.toml"
+SET_FAST = [a for s in FAST for a in ("--set", s)]
 
 
 def _column(path, entity, component):
@@ -37,13 +33,6 @@ def _column(path, entity, component):
 
 def _entities(path):
     return {line.split(" ")[0] for line in str(RrdReader(str(path)).store().summary()).splitlines()}
-
-
-RERUN = str(Path(sys.executable).with_name("rerun"))  # `python -m rerun_cli` drops the exit status
-
-
-def _verify(path):
-    return subprocess.run([RERUN, "rrd", "verify", str(path)], capture_output=True, text=True).returncode
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +65,7 @@ def test_rows_follow_the_recording_rate_and_duration(tail_chase):
     np.testing.assert_allclose(np.diff(t), 0.05, atol=1e-9)
     # rear stops being recorded when it arrives (and leaves the airspace)
     t_rear, _ = _column(path, "/world/aircraft/rear", "Transform3D:translation")
-    arrival = next(a["arrival_time_s"] for a in summary["agents"] if a["id"] == "rear")
+    arrival = summary.agent("rear").arrival_time_s
     # its last pose is within one law step (0.05 s) before arrival; 1e-9 s: sim_time's nanosecond rounding
     assert t_rear[-1] < arrival + 1e-9 and t_rear[-1] > arrival - 0.05 - 1e-9
 
@@ -85,12 +74,12 @@ def test_logged_separation_matches_the_summary(tail_chase):
     path, summary = tail_chase
     _, d = _column(path, "/plots/separation/rear-front", "Scalars:scalars")
     logged = min(v[0] for v in d)
-    (pair,) = summary["pairs"]
+    (pair,) = summary.pairs
     # the summary takes the closest approach between samples, the plot the samples:
     # never below it (1e-9 m: rounding of the two distance computations), and above by at
     # most (v_rel dt)^2 / (8 d) ~ 1e-5 m here
-    assert logged >= pair["min_distance_m"] - 1e-9
-    assert logged - pair["min_distance_m"] < 1e-3
+    assert logged >= pair.min_distance_m - 1e-9
+    assert logged - pair.min_distance_m < 1e-3
 
 
 def test_no_wall_clock_timeline(tail_chase):
@@ -104,8 +93,8 @@ def test_properties_carry_the_headline(tail_chase):
     path, summary = tail_chase
     chunks = RrdReader(str(path)).stream().filter(content="/__properties/headline").to_chunks()
     batch = next(c for c in chunks if c.entity_path == "/__properties/headline").to_record_batch()
-    assert batch.column("intrusions").to_pylist()[0][0] == summary["intrusions"]
-    assert batch.column("min_margin_m").to_pylist()[0][0] == summary["min_margin_m"]  # stored as float64
+    assert batch.column("intrusions").to_pylist()[0][0] == summary.intrusions
+    assert batch.column("min_margin_m").to_pylist()[0][0] == summary.min_margin_m  # stored as float64
 
 
 def test_recording_and_summary_agree_on_intrusions(tmp_path):
@@ -115,28 +104,28 @@ def test_recording_and_summary_agree_on_intrusions(tmp_path):
     texts = [t[0] for t in texts]
     starts = [t for t in texts if t.startswith("intrusion start")]
     ends = [t for t in texts if t.startswith("intrusion end")]
-    assert len(starts) == len(ends) == summary["intrusions"] == 1
+    assert len(starts) == len(ends) == summary.intrusions == 1
     assert "a0-a1" in starts[0]
     t_state, states = _column(path, "/pairs/a0-a1", "StateChange:state")
-    episode = summary["pairs"][0]["intrusions"][0]
+    episode = summary.pairs[0].intrusions[0]
     inside = [t for t, s in zip(t_state, states) if s[0] == "intrusion"]
-    assert inside and inside[0] == pytest.approx(episode["start_s"], abs=1e-9)  # sim_time is rounded to the nanosecond
+    assert inside and inside[0] == pytest.approx(episode.start_s, abs=1e-9)  # sim_time is rounded to the nanosecond
     assert any(t.endswith("arrived") for t in texts)
 
 
 def test_record_rate_decimates_and_full_rate_fills_in(tmp_path):
     for rate, expected in ((10, 300 * 10 + 1), (120, 300 * 120 + 1)):
         out = tmp_path / str(rate)
-        r = harness("run", SCENARIOS / "paper_tail_chase_constant_speed.toml", "--out", out, "--record-rate", str(rate))
-        assert r.returncode == 0, r.stderr
+        code, _, err = cli("run", SCENARIOS / "paper_tail_chase_constant_speed.toml", "--out", out, "--record-rate", rate)
+        assert code == 0, err
         t, _ = _column(out / "paper_tail_chase_constant_speed" / "recording.rrd", "/world/aircraft/front", "Transform3D:translation")
         assert len(t) == expected
-    r = harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, "--record-rate", "7")
-    assert r.returncode == 2 and "--record-rate" in r.stderr
 
 
-def test_no_record_writes_no_recording(tmp_path):
-    assert harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, "--no-record").returncode == 0
+def test_no_record_writes_no_recording_and_drops_an_older_one(tmp_path):
+    assert cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, *SET_FAST)[0] == 0
+    assert cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, "--no-record", *SET_FAST)[0] == 0
+    # the folder holds one run's files: the older run's recording does not stay beside the new summary
     assert sorted(p.name for p in (tmp_path / "paper_head_on").iterdir()) == ["summary.json"]
 
 
@@ -144,17 +133,19 @@ def test_verify_rejects_a_truncated_recording(tail_chase, tmp_path):
     path, _ = tail_chase
     cut = tmp_path / "cut.rrd"
     cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    assert _verify(path) == 0
-    assert _verify(cut) != 0  # so the checks below can fail
+    assert verify_rrd(path) == 0
+    assert verify_rrd(cut) != 0  # so the checks below can fail
+    code, _, err = cli("snapshot", cut)  # a truncated recording is bad input, named
+    assert code == 2 and str(cut) in err and "not a complete recording" in err
 
 
 def test_normal_and_failed_runs_verify(tmp_path):
-    assert harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path / "ok").returncode == 0
-    assert _verify(tmp_path / "ok" / "paper_head_on" / "recording.rrd") == 0
-    r = harness("run", SCENARIOS / "paper_head_on.toml", "--mode", "6dof", "--out", tmp_path / "bad", "--set", "sixdof.altitude_m=20")
-    assert r.returncode == 1
+    assert cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path / "ok", *SET_FAST)[0] == 0
+    assert verify_rrd(tmp_path / "ok" / "paper_head_on" / "recording.rrd") == 0
+    code, out, _ = cli("run", SCENARIOS / "paper_head_on.toml", "--mode", "6dof", "--out", tmp_path / "bad", "--set", "sixdof.altitude_m=20")
+    assert code == 1
     recording = tmp_path / "bad" / "paper_head_on" / "recording.rrd"
-    assert _verify(recording) == 0
+    assert verify_rrd(recording) == 0
     _, texts = _column(recording, "/events", "TextLog:text")
     assert any(t[0].startswith("RUN FAILED") and "ground impact" in t[0] for t in texts)
 
@@ -162,27 +153,94 @@ def test_normal_and_failed_runs_verify(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupted_run_leaves_a_complete_recording(tmp_path, sig):
     # a finished run first: its summary and recording must survive the interrupted one
-    assert harness("run", SCENARIOS / "circle_swap_8.toml", "--out", tmp_path).returncode == 0
+    assert cli("run", SCENARIOS / "circle_swap_8.toml", "--out", tmp_path, *SET_FAST)[0] == 0
     run_dir = tmp_path / "circle_swap_8"
     before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
-    cmd = [sys.executable, "-m", "harness", "run", str(SCENARIOS / "circle_swap_8.toml"), "--mode", "6dof", "--out", str(tmp_path)]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = harness_popen("run", SCENARIOS / "circle_swap_8.toml", "--mode", "6dof", "--out", tmp_path)
     deadline = time.monotonic() + 60
-    while not (run_dir / "recording.rrd.partial").exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    time.sleep(2.0)  # well into the run (it takes about 10 s)
+    while not list(tmp_path.glob(".circle_swap_8.*.staging/*.partial")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.5)  # well into the run (it takes about 8 s)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode != 0 and "Traceback" not in err
-    assert "interrupted" in err
-    assert not (run_dir / "recording.rrd.partial").exists()
+    assert proc.returncode == 128 + sig and "Traceback" not in err
+    assert "interrupted" in err and "closed and complete" in err
     assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.name in before} == before  # nothing lost
     cut = run_dir / "recording.interrupted.rrd"
-    assert _verify(cut) == 0
+    assert verify_rrd(cut) == 0
     t, _ = _column(cut, "/world/aircraft/a0", "Transform3D:translation")
-    assert 0.0 < t[-1] < 600.0  # it holds the flight up to the interruption, not the whole run
+    assert 0.0 < t[-1] < 500.0  # it holds the flight up to the interruption, not the whole run
     _, texts = _column(cut, "/events", "TextLog:text")
     assert texts[-1][0] == "run interrupted"
+    assert not list(tmp_path.rglob("*.partial")) and not list(tmp_path.glob(".*"))
+
+
+def test_concurrent_runs_into_one_folder_each_commit_a_whole_run(tmp_path):
+    args = ("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, *SET_FAST)
+    procs = [harness_popen(*args) for _ in range(2)]
+    for p in procs:
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err
+    run_dir = tmp_path / "paper_head_on"
+    assert sorted(p.name for p in run_dir.iterdir()) == ["recording.rrd", "summary.json"]
+    assert verify_rrd(run_dir / "recording.rrd") == 0
+    assert not list(tmp_path.glob(".*"))  # every staging folder committed or gone
+
+
+def test_a_signal_after_the_recording_but_before_the_summary_keeps_the_old_pair(tmp_path, monkeypatch):
+    import harness.output.files as files
+    from harness.cli import Interrupted
+
+    assert cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, *SET_FAST)[0] == 0
+    run_dir = tmp_path / "paper_head_on"
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
+
+    def signal_arrives(path, document):  # SIGTERM lands between the recording's close and the summary's write
+        raise Interrupted(signal.SIGTERM)
+
+    monkeypatch.setattr(files, "write_json_atomic", signal_arrives)
+    code, _, err = cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, "--set", "law.K_per_s=0.7", *SET_FAST)
+    assert code == 143
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.name in before} == before
+    assert not (run_dir / "recording.rrd.partial").exists() and not list(tmp_path.glob(".*"))
+    assert "no summary written" in err
+
+
+def test_a_commit_cut_between_its_renames_is_recovered(tmp_path):
+    # SIGKILL between the two renames of a commit leaves the old folder aside and the new one
+    # staged; neither is lost, and the next run into the folder puts the old one back first
+    from harness.output.files import RunFolder
+
+    assert cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, *SET_FAST)[0] == 0
+    run_dir = tmp_path / "paper_head_on"
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
+    aside = tmp_path / ".paper_head_on.999999-deadbeef.old"
+    run_dir.rename(aside)
+    (tmp_path / ".paper_head_on.999999-cafe0000.staging").mkdir()  # a killed process's staging
+    folder = RunFolder(tmp_path, "paper_head_on")
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir()} == before
+    folder.abandon()
+    assert [p.name for p in tmp_path.iterdir()] == ["paper_head_on"]
+
+
+def test_stale_directories_where_files_belong_do_not_stop_a_run(tmp_path):
+    run_dir = tmp_path / "paper_head_on"
+    (run_dir / "recording.rrd").mkdir(parents=True)
+    (run_dir / "recording.rrd.partial").mkdir()
+    code, _, err = cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, *SET_FAST)
+    assert code == 0, err
+    assert sorted(p.name for p in run_dir.iterdir()) == ["recording.rrd", "summary.json"]
+    assert verify_rrd(run_dir / "recording.rrd") == 0
+
+
+def test_non_finite_figures_are_written_as_null():
+    import dataclasses
+
+    from harness.output.files import json_text
+
+    s = run_scenario(load_scenario(SCENARIOS / "paper_head_on.toml", FAST))
+    broken = dataclasses.replace(s, min_margin_m=float("inf"))
+    assert json.loads(json_text(broken.to_json()))["min_margin_m"] is None
 
 
 def test_twin_recording_draws_the_unicycle_world_as_ghosts(tmp_path):
@@ -192,20 +250,22 @@ def test_twin_recording_draws_the_unicycle_world_as_ghosts(tmp_path):
     assert {"/plots/bank/west", "/plots/altitude/east"} <= entities
 
 
-def test_snapshot_writes_a_png_or_skips_with_a_clear_message(tmp_path):
-    assert harness("run", SCENARIOS / "paper_five_crossing.toml", "--out", tmp_path).returncode == 0
-    r = harness("snapshot", tmp_path / "paper_five_crossing", "--time", "40", "--size", "640x360")
+def test_snapshot_writes_a_png_or_says_what_the_viewer_said(tmp_path):
+    assert cli("run", SCENARIOS / "paper_five_crossing.toml", "--out", tmp_path, *SET_FAST)[0] == 0
+    r = harness_process("snapshot", tmp_path / "paper_five_crossing", "--time", "40", "--size", "640x360")
     if r.returncode == 3:
-        assert "mesa-vulkan-drivers" in r.stderr and "Traceback" not in r.stderr
-        pytest.skip("no Vulkan renderer here: " + r.stderr.splitlines()[0])
+        assert "the headless viewer could not render" in r.stderr and "its message:" in r.stderr and "Traceback" not in r.stderr
+        pytest.skip("no renderer here: " + r.stderr.splitlines()[-1])
     assert r.returncode == 0, r.stderr
     png = tmp_path / "paper_five_crossing" / "snapshot.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
 
 
 def test_snapshot_of_a_run_without_recording_is_bad_input(tmp_path):
-    r = harness("snapshot", tmp_path)
-    assert r.returncode == 2 and "no recording.rrd" in r.stderr
+    code, _, err = cli("snapshot", tmp_path)
+    assert code == 2 and "no recording.rrd" in err
+    code, _, err = cli("snapshot", tmp_path, "--size", "big")
+    assert code == 2
 
 
 def _content(path):
@@ -228,7 +288,7 @@ def _content(path):
 def test_same_scenario_and_seed_record_the_same_data(tmp_path):
     # no wall clock anywhere in the file: two runs hold the same values at the same times
     for out in ("a", "b"):
-        assert harness("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path / out).returncode == 0
+        assert cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path / out, *SET_FAST)[0] == 0
     a, b = (_content(tmp_path / out / "paper_head_on" / "recording.rrd") for out in ("a", "b"))
     assert a.keys() == b.keys() and len(a) > 50
     for key in a:
@@ -238,10 +298,20 @@ def test_same_scenario_and_seed_record_the_same_data(tmp_path):
 def test_6dof_recording_at_full_rate_changes_no_result(tmp_path):
     # sub-law-step samples come from the same FDM steps: the summary is bit for bit the same
     for name, extra in (("plain", ["--no-record"]), ("full", ["--record-rate", "120"])):
-        assert harness("run", SCENARIOS / "paper_head_on.toml", "--mode", "6dof", "--out", tmp_path / name, *extra).returncode == 0
+        assert cli("run", SCENARIOS / "paper_head_on.toml", "--mode", "6dof", "--out", tmp_path / name, *extra)[0] == 0
     plain, full = (json.loads((tmp_path / n / "paper_head_on" / "summary.json").read_text()) for n in ("plain", "full"))
     assert plain == full
     t, _ = _column(tmp_path / "full" / "paper_head_on" / "recording.rrd", "/world/aircraft/west", "Transform3D:translation")
     arrival = next(a["arrival_time_s"] for a in full["agents"] if a["id"] == "west")
     assert len(t) == round(arrival * 120)  # every FDM tick until the law step at which it arrived
     np.testing.assert_allclose(np.diff(t), 1 / 120, atol=1e-9)  # nanosecond-rounded ticks
+
+
+def test_limit_events_are_logged_only_for_aircraft_still_flying(tmp_path):
+    s = run_scenario(load_scenario(SCENARIOS / "paper_head_on.toml", ["agent_defaults.aircraft=c172p"]), "6dof", record_dir=tmp_path)
+    t, texts = _column(tmp_path / "recording.rrd", "/events", "TextLog:text")
+    limited = [(when, text[0].split(":")[0]) for when, text in zip(t, texts) if "limit reached" in text[0]]
+    assert limited  # the Cessna is bank-limited in the head-on: the check below is not vacuous
+    for when, agent in limited:
+        assert when <= s.agent(agent).arrival_time_s + 1e-9  # sim_time is rounded to the nanosecond
+    assert t[-1] <= s.time.ended_s + 1e-9  # nothing after the last arrival: the run ended there

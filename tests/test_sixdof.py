@@ -8,7 +8,7 @@ import pytest
 from aircraft.geodesy import LocalFrame, geodetic_to_ecef
 from aircraft.jsbsim_fleet import JSBSimFleet
 from controllers.autopilot import G_MPS2
-from harness.profiles import available_profiles, load_profile
+from harness.config.profiles import available_profiles, load_profile
 
 from conftest import jsbsim_fleet
 
@@ -107,5 +107,5 @@ def test_a_missing_model_is_a_setup_error_naming_the_aircraft():
     from aircraft.jsbsim_fleet import JSBSimModel, SetupError
 
     with pytest.raises(SetupError) as err:
-        JSBSimFleet(["ghost"], [JSBSimModel("no_such_model")], LocalFrame(46.5, 6.6, 0.0), [[0.0, 0.0]], 1000.0, [0.0], [25.0], 1 / 120, [1])
+        JSBSimFleet(["ghost"], [JSBSimModel("no_such_model")], LocalFrame(46.5, 6.6, 0.0), [[0.0, 0.0]], 1000.0, [np.pi / 2], [25.0], 1 / 120, [1])
     assert err.value.agent == "ghost" and "no_such_model" in err.value.cause

@@ -1,0 +1,190 @@
+"""Where a campaign's runs execute: this process, local worker processes, or a Dask cluster.
+
+Every executor runs the same function, :func:`run_one`, so the numbers do
+not depend on where a run flew. Local workers stop when the campaign does:
+an interrupt kills them at once (their unfinished runs are redone on
+resume), and a worker whose parent has died exits by itself.
+"""
+
+import os
+import re
+import socket
+import threading
+import time
+import uuid
+
+from harness.config.schema import ConfigError, Problem
+
+# How long a cluster may take to answer before the address counts as wrong.
+CONNECT_TIMEOUT_S = 5.0
+HANDSHAKE_TIMEOUT_S = 8.0
+PARENT_POLL_S = 0.5
+IN_FLIGHT_PER_WORKER = 4
+
+
+class CampaignAborted(Exception):
+    """The machinery under a campaign broke (a worker process died, the cluster went away)."""
+
+
+def run_one(base: str, mode: str, overrides: tuple[str, ...], check_step: bool = False) -> dict:
+    """Fly one run (and with ``check_step`` again at twice its rates); never raises for a
+    bad run: its row says what went wrong."""
+    from harness.campaigns.rows import headline_row
+    from harness.config.scenario import load_scenario
+    from harness.run import check_step as step_check
+    from harness.run import fly, prepare_run
+
+    try:
+        setup = prepare_run(load_scenario(base, overrides), mode, base, overrides)
+        summary = fly(setup)
+        row = headline_row(summary)
+        if check_step:
+            row["step"] = step_check(setup, summary).brief()
+        return row
+    except ConfigError as exc:
+        return {"status": "error", "error": "; ".join(exc.render().splitlines())}
+    except Exception as exc:  # noqa: BLE001 - one broken run must not stop a campaign
+        return {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
+
+
+def _worker_start(parent_pid: int):
+    """In each local worker: leave interrupts to the parent, and exit if the parent dies."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group; the parent decides
+
+    def watch():
+        while True:
+            time.sleep(PARENT_POLL_S)
+            if os.getppid() != parent_pid:  # re-parented: the campaign's process is gone
+                os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+class LocalExecutor:
+    """``workers`` processes on this machine (1: in this process)."""
+
+    def __init__(self, workers: int):
+        if workers < 1:
+            raise ConfigError("--workers", [Problem("", workers, "a number of processes >= 1")])
+        self.workers = workers
+
+    def run(self, tasks):
+        """Yield ``(spec, row)`` as runs finish; ``tasks`` is an iterable of (spec, args)."""
+        if self.workers == 1:
+            for spec, args in tasks:
+                yield spec, run_one(*args)
+            return
+        import concurrent.futures
+        import multiprocessing
+        from concurrent.futures.process import BrokenProcessPool
+
+        context = multiprocessing.get_context("spawn")  # no JSBSim state crosses a fork
+        pool = concurrent.futures.ProcessPoolExecutor(self.workers, mp_context=context, initializer=_worker_start, initargs=(os.getpid(),))
+        tasks = iter(tasks)
+        pending = {}  # a few runs per worker in flight: a campaign's tasks are made as they are needed
+        try:
+            while True:
+                for spec, args in tasks:
+                    pending[pool.submit(run_one, *args)] = spec
+                    if len(pending) >= IN_FLIGHT_PER_WORKER * self.workers:
+                        break
+                if not pending:
+                    break
+                done, _ = concurrent.futures.wait(pending, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in done:
+                    spec = pending.pop(future)
+                    try:
+                        row = future.result()
+                    except BrokenProcessPool as exc:
+                        raise CampaignAborted(f"a worker process died ({exc})") from None
+                    yield spec, row
+        except BaseException:
+            _stop(pool)
+            raise
+        pool.shutdown(wait=True)
+
+
+def _stop(pool):
+    """Stop a process pool now: cancel what has not started and kill the workers running."""
+    processes = list(getattr(pool, "_processes", {}).values())  # the pool has no public way to kill them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.kill()
+    for process in processes:
+        process.join(timeout=5)
+
+
+_ADDRESS = re.compile(r"(?:(?P<scheme>[a-z]+)://)?(?P<host>\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(?P<port>[0-9]{1,5})/?")
+
+
+def parse_scheduler(address: str) -> tuple[str, str, int]:
+    """(scheme, host, port) of a Dask scheduler address, or ConfigError saying what one looks like."""
+    m = _ADDRESS.fullmatch(address.strip())
+    expected = "a Dask scheduler address such as tcp://10.0.0.1:8786 (schemes tcp and tls)"
+    if not m or not 0 < int(m["port"]) < 65536:
+        raise ConfigError("--scheduler", [Problem("", address, expected)])
+    scheme = m["scheme"] or "tcp"
+    if scheme not in ("tcp", "tls"):
+        raise ConfigError("--scheduler", [Problem("", address, f"{expected}; {scheme}:// needs transports this installation does not carry")])
+    return scheme, m["host"].strip("[]"), int(m["port"])
+
+
+class DaskExecutor:
+    """A Dask ``distributed`` cluster at ``address``: the same function on its workers.
+
+    The address is checked before anything runs, within a bounded time: its
+    form, that something listens there, and that it answers as a scheduler."""
+
+    def __init__(self, address: str):
+        scheme, host, port = parse_scheduler(address)
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ConfigError("--scheduler", [Problem("", address, 'the dask "distributed" package: pip install -e ".[cluster]"')]) from None
+        try:
+            socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
+        except OSError as exc:
+            raise ConfigError("--scheduler", [Problem("", address, f"a reachable Dask scheduler (nothing answered within {CONNECT_TIMEOUT_S:g} s: {exc})")]) from None
+        outcome = {}
+
+        def connect():
+            try:
+                outcome["client"] = Client(f"{scheme}://{host}:{port}", timeout=f"{HANDSHAKE_TIMEOUT_S:g}s")
+            except BaseException as exc:  # noqa: BLE001 - whatever it is, the address is not a usable scheduler
+                outcome["error"] = exc
+
+        thread = threading.Thread(target=connect, name="dask-connect", daemon=True)
+        thread.start()
+        thread.join(HANDSHAKE_TIMEOUT_S + 2.0)
+        if "client" not in outcome:
+            why = outcome.get("error")
+            detail = f"{type(why).__name__}: {why}" if why is not None else f"no handshake within {HANDSHAKE_TIMEOUT_S + 2:g} s"
+            raise ConfigError("--scheduler", [Problem("", address, f"a Dask scheduler (something listens there, but it did not answer as one: {detail})")])
+        self.client = outcome["client"]
+
+    def run(self, tasks):
+        from distributed import as_completed
+
+        tag = uuid.uuid4().hex[:8]  # task keys unique to this campaign pass on a shared cluster
+        futures = {self.client.submit(run_one, *args, pure=False, key=f"run-{spec.index}-{tag}"): spec for spec, args in tasks}
+        try:
+            for future in as_completed(futures):
+                try:
+                    row = future.result()
+                except Exception as exc:  # noqa: BLE001 - run_one itself never raises: this is the cluster
+                    raise CampaignAborted(f"the Dask cluster failed a run: {type(exc).__name__}: {exc}") from None
+                yield futures[future], row
+        finally:
+            self.client.cancel(list(futures))
+            self.client.close()
+
+
+def executor_for(workers: int, scheduler: str | None):
+    """The executor the command line asks for; a bad address or worker count is bad input."""
+    if scheduler is not None:
+        return DaskExecutor(scheduler)
+    return LocalExecutor(workers)
+

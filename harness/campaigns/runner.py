@@ -1,0 +1,69 @@
+"""Running a campaign: every run once, each stored as it finishes, resumable.
+
+Each finished run is stored at once as ``OUT/<sweep>/runs/<index>.json``
+(written whole or not at all); a rerun of the same campaign skips every run
+whose stored spec is identical, so an interrupted campaign resumes. A stored
+file that is unreadable or of the wrong shape counts as not finished.
+"""
+
+import json
+from pathlib import Path
+
+from harness.campaigns.stats import flown_column
+from harness.campaigns.sweep import Campaign, RunSpec
+from harness.config.scaling import Scaling, physical_value
+from harness.output.files import PARTIAL, write_json_atomic
+from harness.results.records import from_json
+
+
+def _stored(path: Path, key: str) -> dict | None:
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict) or doc.get("key") != key or not isinstance(doc.get("status"), str):
+        return None
+    return doc
+
+
+def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None) -> tuple[list[dict], int]:
+    """Every run of the campaign, resuming from what ``out_dir`` holds; returns (rows by index, runs done now)."""
+    runs_dir = out_dir / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    for stale in runs_dir.glob(f"*{PARTIAL}"):  # a write cut short by an interrupt: that run is redone
+        stale.unlink()
+    rows: dict[int, dict] = {}
+    todo = []
+    for spec in campaign.runs():
+        doc = _stored(runs_dir / f"{spec.index:06d}.json", campaign.run_key(spec))
+        if doc is not None:
+            rows[spec.index] = doc
+        else:
+            todo.append(spec.index)
+    total = campaign.n_runs
+    failed = sum(r["status"] != "completed" for r in rows.values())
+    if progress:
+        progress(len(rows), total, failed)
+    tasks = ((spec, (str(campaign.base), campaign.mode, spec.overrides)) for spec in map(campaign.spec, todo))
+    for spec, result in executor.run(tasks):
+        doc = _row(campaign, spec, result)
+        write_json_atomic(runs_dir / f"{spec.index:06d}.json", doc)
+        rows[spec.index] = doc
+        failed += doc["status"] != "completed"
+        if progress:
+            progress(len(rows), total, failed)
+    return [rows[k] for k in sorted(rows)], len(todo)
+
+
+def _row(campaign: Campaign, spec: RunSpec, result: dict) -> dict:
+    doc = {"index": spec.index, "point": spec.point, "replicate": spec.replicate, "seed": campaign.seed + spec.replicate}
+    doc |= {k: v for k, v in spec.values}
+    scaling = result.pop("scaling", None)
+    if scaling is not None and scaling["units"] == "paper":
+        # where the aircraft flew the key in other units, the value as flown beside it
+        flown = from_json(Scaling, scaling)
+        doc |= {flown_column(k): physical_value(k, v, flown) for k, v in spec.values}
+    doc |= result
+    doc["command"] = campaign.command(spec)
+    doc["key"] = campaign.run_key(spec)
+    return doc

@@ -1,0 +1,152 @@
+"""Sweep files: one base scenario, a design over its keys, seeds per design point.
+
+A sweep file (``scenarios/sweeps/*.toml``) names a base scenario (a file,
+possibly an ``[encounter]``), a mode, fixed overrides, a design (a ``[grid]``
+of values per key, or a seeded ``[random]`` design of ranges) and a number of
+seeds per design point. It is validated by the same schema machinery as a
+scenario (:mod:`harness.config.sweepfile`), and every design point's scenario is
+validated for the mode before the first run. Every run is the base scenario with ``--set``
+overrides only, so any row reruns alone:
+``harness run BASE --mode MODE --set KEY=VALUE ...`` (the ``command`` column).
+
+Replicate k of every design point uses scenario seed ``seed + k``: common
+random numbers, so differences between design points are not seed noise.
+The design is generated lazily, point by point: its size is known (and
+bounded) before anything is built.
+"""
+
+import hashlib
+import json
+import os
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness.config.files import read_table
+from harness.config.scenario import scenario_from_table
+from harness.config.schema import ABSENT, ConfigError, Problem, build, toml_literal
+from harness.config.sweepfile import RandomDesign, SweepFile, is_range
+
+def digest(data: bytes) -> str:
+    """The short content hash that keys campaign files and runs."""
+    return hashlib.sha256(data).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    index: int
+    point: int
+    replicate: int
+    values: tuple  # ((key, value), ...) of the design point
+    overrides: tuple[str, ...]  # every --set of this run, seed included
+
+
+@dataclass(frozen=True)
+class Campaign:
+    name: str
+    description: str
+    base: Path  # resolved
+    base_text: str  # the base as the user reaches it: relative to where the sweep was named
+    base_table: dict  # the base file's table, read once
+    mode: str
+    seed: int
+    seeds: int
+    fixed: tuple[str, ...]
+    keys: tuple[str, ...]  # swept keys, in file order
+    design: str  # "grid", "random" or "single"
+    columns: tuple[tuple, ...]  # grid: the values per key; random: the drawn column per key
+    n_points: int
+    base_digest: str
+
+    def point(self, p: int) -> tuple:
+        """Design point ``p``'s values, in ``keys`` order (the grid in row-major order)."""
+        if self.design == "random":
+            return tuple(column[p] for column in self.columns)
+        values, rest = [], p
+        for column in reversed(self.columns):
+            rest, k = divmod(rest, len(column))
+            values.append(column[k])
+        return tuple(reversed(values))
+
+    @property
+    def n_runs(self) -> int:
+        return self.n_points * self.seeds
+
+    def spec(self, index: int) -> RunSpec:
+        p, r = divmod(index, self.seeds)
+        pairs = tuple(zip(self.keys, self.point(p)))
+        sets = self.fixed + tuple(f"{k}={toml_literal(v)}" for k, v in pairs) + (f"seed={self.seed + r}",)
+        return RunSpec(index, p, r, pairs, sets)
+
+    def runs(self):
+        """Every run, point by point, seeds within: generated as they are asked for."""
+        return (self.spec(k) for k in range(self.n_runs))
+
+    def run_key(self, spec: RunSpec) -> str:
+        """What a stored run must match to be reused: the base file, the mode, the overrides."""
+        return digest(json.dumps([self.base_digest, self.mode, list(spec.overrides)]).encode())
+
+    def command(self, spec: RunSpec) -> str:
+        sets = " ".join(f"--set {shlex.quote(s)}" for s in spec.overrides)
+        return f"harness run {shlex.quote(self.base_text)} --mode {self.mode} {sets}"
+
+
+def _draw(design: RandomDesign, seed: int) -> tuple[tuple, ...]:
+    """One column of ``samples`` values per key, from one generator seeded by the sweep's seed."""
+    rng = np.random.default_rng([seed, 0x5EED])
+    columns = []
+    for values in design.ranges.values():
+        if is_range(values):
+            low, high = values
+            if isinstance(low, int) and isinstance(high, int):
+                columns.append(tuple(int(x) for x in rng.integers(low, high, design.samples, endpoint=True)))
+            else:
+                columns.append(tuple(float(x) for x in rng.uniform(low, high, design.samples)))
+        else:
+            columns.append(tuple(values[int(c)] for c in rng.integers(0, len(values), design.samples)))
+    return tuple(columns)
+
+
+def load_sweep(path) -> Campaign:
+    """Read and validate a sweep file and every design point's scenario; ConfigError on any problem."""
+    path = Path(path)
+    source = str(path)
+    problems: list[Problem] = []
+    sweep = build(SweepFile, read_table(path, "sweep"), "", problems)
+    if sweep is None:
+        raise ConfigError(source, problems)
+    base = (path.parent / sweep.base).resolve()
+    if not base.is_file():
+        raise ConfigError(source, [Problem("base", sweep.base, f"an existing scenario file, relative to this sweep file (looked for {base})")])
+    if sweep.grid is not None:
+        keys, columns, design = tuple(sweep.grid), tuple(sweep.grid.values()), "grid"
+    elif sweep.random is not None:
+        keys, columns, design = tuple(sweep.random.ranges), _draw(sweep.random, sweep.seed), "random"
+    else:
+        keys, columns, design = (), (), "single"
+    campaign = Campaign(
+        name=sweep.name, description=sweep.description, base=base,
+        base_text=os.path.normpath(os.path.join(os.path.dirname(source), sweep.base)),
+        base_table=read_table(base, "scenario"), mode=sweep.mode, seed=sweep.seed, seeds=sweep.seeds,
+        fixed=sweep.set, keys=keys, design=design, columns=columns, n_points=sweep.n_points, base_digest=digest(base.read_bytes()),
+    )
+    _check_design_points(campaign, source)
+    return campaign
+
+
+def _check_design_points(campaign: Campaign, source: str):
+    """Bad keys or values show now, before hours of runs: every design point's scenario, for the mode."""
+    from harness.sim.setup import prepare_run
+
+    for p in range(campaign.n_points):
+        spec = campaign.spec(p * campaign.seeds)
+        where = f"design point {p}" + (f" ({', '.join(f'{k}={toml_literal(v)}' for k, v in spec.values)})" if spec.values else "")
+        try:
+            scenario = scenario_from_table(campaign.base_table, str(campaign.base), spec.overrides)
+            prepare_run(scenario, campaign.mode, str(campaign.base), spec.overrides)
+        except ConfigError as exc:
+            detail = "; ".join(exc.render().splitlines())
+            raise ConfigError(source, [Problem(where, ABSENT, detail, note=True)]) from None
+

@@ -1,0 +1,34 @@
+"""The file references (scenario, sweep), generated from the schema declarations."""
+
+from harness.config.encounters import Encounter
+from harness.config.scenario import ENVELOPE_KEYS, Scenario
+from harness.config.schema import reference_rows
+from harness.config.sweepfile import RandomDesign, SweepFile
+
+HEADER = ["| key | default | allowed | 6-DOF paper units scale it as | meaning |", "|---|---|---|---|---|"]
+
+
+def _row(key, default, allowed, scale, doc) -> str:
+    esc = lambda text: text.replace("|", "\\|")  # noqa: E731 - a literal bar would end the Markdown cell
+    return f"| `{key}` | {esc(default)} | {esc(allowed)} | {scale} | {esc(doc)} |"
+
+
+def scenario_reference() -> str:
+    lines = list(HEADER)
+    for key, default, allowed, scale, doc in reference_rows(Scenario):
+        lines.append(_row(key, default, allowed, scale, doc))
+        if key == f"agents[].{ENVELOPE_KEYS[-1]}":
+            keys = ", ".join(f"`{k}`" for k in ENVELOPE_KEYS)
+            lines.append(f"| `agent_defaults.*` | | {keys} | | the same envelope keys, once for all agents; an agent's own value wins |")
+            for row in reference_rows(Encounter, "encounter."):
+                lines.append(_row(*row))
+    return "\n".join(lines)
+
+
+def sweep_reference() -> str:
+    lines = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
+    rows = [r for r in reference_rows(SweepFile) if not r[0].startswith("random.")] + list(reference_rows(RandomDesign, "random."))
+    for key, default, allowed, _, doc in rows:
+        esc = lambda text: text.replace("|", "\\|")  # noqa: E731
+        lines.append(f"| `{key}` | {esc(default)} | {esc(allowed)} | {esc(doc)} |")
+    return "\n".join(lines)

@@ -1,0 +1,366 @@
+"""Scenario files: the schema, and loading with command-line overrides.
+
+A scenario is one TOML file (see the README's reference, generated from the
+declarations below). Lengths in metres, speeds in m/s, angles in degrees in
+the file; :mod:`harness.sim.setup` converts to radians and the paper's frame
+once, for the run.
+"""
+
+import copy
+import math
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from harness.config.encounters import Encounter, generate_agents
+from harness.config.files import is_json, read_table
+from harness.config.overrides import apply_overrides
+from harness.config.profiles import available_profiles
+from harness.config.schema import ABSENT, INT64, ConfigError, Problem, build, setting
+
+NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]*"
+NAME_DOC = "letters, digits, _ . - (starting with a letter or digit)"
+# Agent ids: no "-", which joins the two ids of a pair in recordings (a-b)
+ID_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.]*"
+ID_DOC = "letters, digits, _ . (no -, which joins pair names)"
+DEFAULT_AIRCRAFT = "aerosonde"
+MODES = ("unicycle", "6dof", "twin")  # unicycle: as written; 6dof: mapped onto aircraft; twin: both
+# Bounds that keep every figure finite: 1000 km, 10 km/s, a day.
+FAR_M = 1e6
+FAST_MPS = 1e4
+# The pair metrics keep ~89 bytes for each of N (N - 1) / 2 pairs: 5000 agents hold 1.1 GB.
+MAX_AGENTS = 5000
+PAIR_BYTES = 89
+
+
+@dataclass(frozen=True, kw_only=True)
+class Simulation:
+    duration_s: float = setting(
+        gt=0, le=86400, unit="s", scale="time", doc="simulated time; a whole number of law periods (`1 / sensing.rate_hz`)"
+    )
+    tick_rate_hz: int = setting(
+        120, gt=0, le=10000, unit="Hz", doc="base tick rate: plant steps and separation samples; every other rate divides it"
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sensing:
+    rate_hz: int = setting(20, gt=0, le=10000, unit="Hz", doc="sensor rate, at which the law also runs; divides `simulation.tick_rate_hz`")
+    Rs_m: float = setting(30.0, gt=0, le=FAR_M, unit="m", scale="length", doc="sensing range Rs, on the surface distance d_ij")
+    alpha_s_deg: float = setting(112.5, ge=90, lt=180, unit="deg", doc="half field of view alpha_s (paper: 5pi/8)")
+    range_noise_m: float = setting(0.0, ge=0, le=FAR_M, unit="m", scale="length", doc="standard deviation of the measured distance's error (seeded per agent)")
+    bearing_noise_deg: float = setting(0.0, ge=0, le=90, unit="deg", doc="standard deviation of the measured bearing's error (seeded per agent)")
+    dropout_probability: float = setting(0.0, ge=0, lt=1, doc="probability that a detection is lost, each pair and sample independently")
+    latency_s: float = setting(0.0, ge=0, le=60, unit="s", scale="time", doc="age of the measurements the law acts on, rounded to whole sensor periods")
+
+
+LAW_KINDS = ("roelofsen2015", "navigation_only")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Law:
+    kind: str = setting(
+        "roelofsen2015",
+        choices=LAW_KINDS,
+        doc="`roelofsen2015`: Eq. 7-8; `navigation_only`: Eq. 5-6, the no-avoidance reference",
+    )
+    K_per_s: float = setting(0.6, gt=0, le=1000, unit="1/s", scale="rate", doc="heading gain K (Eq. 5, 7)")
+    Kp: float = setting(20.0, ge=0, le=1e6, doc="cross-track weight Kp of the navigation function (Eq. 2)")
+    Rp_m: float = setting(1.0, gt=0, le=FAR_M, unit="m", scale="length", doc="radius Rp inside which the cross-track term fades out (Eq. 2)")
+    Ra_m: float = setting(4.0, ge=0, le=FAR_M, unit="m", scale="length", doc="avoidance-only range Ra (Eq. 10); must be < `sensing.Rs_m`")
+    waypoint_accept_m: float = setting(1.0, gt=0, le=FAR_M, unit="m", scale="length", doc="waypoint acceptance radius (see *Waypoint acceptance*)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Agent:
+    id: str = setting(pattern=ID_PATTERN, pattern_doc=ID_DOC, max_length=40, doc="unique name of the agent")
+    start_m: tuple[float, float] = setting(ge=-FAR_M, le=FAR_M, unit="m", scale="length", doc="start position [east, north] in the local frame")
+    heading_deg: float = setting(ge=-360, le=360, unit="deg", doc="start heading, compass: clockwise from north")
+    waypoints_m: tuple[tuple[float, float], ...] = setting(
+        min_items=1, max_items=10000, ge=-FAR_M, le=FAR_M, unit="m", scale="length", doc="route [[east, north], ...]; the last one is the destination"
+    )
+    # The envelope: may also be given once for all agents in [agent_defaults].
+    radius_m: float = setting(1.0, gt=0, le=1e5, unit="m", scale="length", doc="collision radius r_i")
+    v_min_mps: float = setting(0.8, gt=0, le=FAST_MPS, unit="m/s", scale="speed", doc="minimum speed Vmin")
+    v_max_mps: float = setting(1.0, gt=0, le=FAST_MPS, unit="m/s", scale="speed", doc="maximum speed Vmax; >= v_min_mps")
+    turn_rate_limit_dps: float | None = setting(
+        None, gt=0, le=1e5, unit="deg/s", scale="rate", doc="turn-rate limit |u| <= u_max; absent: none (the paper's assumption)"
+    )
+    bank_limit_deg: float | None = setting(
+        None, gt=0, lt=90, unit="deg",
+        doc="bank-limited turning: |u| <= g tan(bank_limit) / v at the speed flown (g = 9.80665 m/s^2, so physical units); "
+        "absent: none. The 6-DOF mapping sets it from the aircraft's bank limit (see *Scaling*)",
+    )
+    aircraft: str = setting(
+        DEFAULT_AIRCRAFT, pattern=NAME_PATTERN, pattern_doc=NAME_DOC, max_length=100,
+        doc="aircraft profile flown in `6dof` and `twin` modes (`aircraft/profiles/`)",
+    )
+
+    def cross_checks(self):
+        if self.v_max_mps < self.v_min_mps:
+            yield "v_max_mps", self.v_max_mps, f"a number >= v_min_mps ({self.v_min_mps:g}) (m/s)"
+        known = available_profiles()
+        if self.aircraft not in known:
+            yield "aircraft", self.aircraft, "one of " + ", ".join(f'"{k}"' for k in known)
+
+
+def default_of(table, name: str):
+    """A setting's default, as declared in its table's dataclass."""
+    return next(f.default for f in fields(table) if f.name == name)
+
+
+def agent_default(name: str):
+    """An agent setting's default, as declared above."""
+    return default_of(Agent, name)
+
+
+ENVELOPE_KEYS = ("radius_m", "v_min_mps", "v_max_mps", "turn_rate_limit_dps", "bank_limit_deg", "aircraft")
+
+
+@dataclass(frozen=True, kw_only=True)
+class BlockedRule:
+    """When an agent counts as blocked in the local minimum of Sec. V."""
+
+    weight_min: float = setting(0.05, gt=0, le=1, doc="avoidance engaged: max_j w_ij at least this")
+    heading_error_min_deg: float = setting(5.0, gt=0, lt=180, unit="deg", doc="|wrap(theta_t - theta)| at least this")
+    turn_rate_max_dps: float = setting(0.5, gt=0, le=1e5, unit="deg/s", scale="rate", doc="|u| at most this: the agent has stopped correcting")
+    hold_s: float = setting(5.0, ge=0, le=86400, unit="s", scale="time", doc="all three must hold without a break for at least this long")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Criteria:
+    min_margin_m: float | None = setting(None, ge=-1e7, le=1e7, unit="m", scale="length", doc="pass when `min_margin_m` >= this")
+    max_intrusions: int | None = setting(None, ge=0, doc="pass when `intrusions` <= this")
+    all_arrive_within_s: float | None = setting(None, gt=0, le=1e7, unit="s", scale="time", doc="pass when every agent arrives by this time")
+    max_blocked_s: float | None = setting(None, ge=0, le=1e7, unit="s", scale="time", doc="pass when no agent is blocked longer than this")
+    min_blocked_s: float | None = setting(
+        None, ge=0, le=1e7, unit="s", scale="time", doc="pass when some agent is blocked at least this long (demonstrates a deadlock)"
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Expect(Criteria):
+    sixdof: Criteria | None = setting(
+        None, doc="criteria for the aircraft (`6dof`, and the aircraft of `twin`): each key given here replaces the one above"
+    )
+
+    def for_world(self, world: str) -> Criteria:
+        """The criteria a world's run is judged by."""
+        own = Criteria(**{f.name: getattr(self, f.name) for f in fields(Criteria)})
+        if world != "6dof" or self.sixdof is None:
+            return own
+        return replace(own, **{f.name: getattr(self.sixdof, f.name) for f in fields(Criteria) if getattr(self.sixdof, f.name) is not None})
+
+
+@dataclass(frozen=True, kw_only=True)
+class SixDof:
+    """How the scenario is flown by JSBSim aircraft (`6dof` and `twin` modes)."""
+
+    units: str = setting(
+        "paper",
+        choices=("paper", "physical"),
+        doc="`paper`: lengths in collision radii and speeds in Vmax, scaled per aircraft (see *Scaling*); `physical`: as written",
+    )
+    length_scale_m: float | None = setting(
+        None, gt=0, le=1e5, unit="m", doc="metres per scenario length unit; absent: the largest `collision_radius_m` of the fleet's aircraft"
+    )
+    autopilot_rate_hz: int = setting(40, gt=0, le=10000, unit="Hz", doc="inner-loop rate; divides `simulation.tick_rate_hz` (the FDM rate)")
+    altitude_m: float | None = setting(None, gt=0, le=30000, unit="m", doc="altitude every aircraft holds; absent: the highest profile default")
+    origin_lat_deg: float = setting(46.5, ge=-80, le=80, unit="deg", doc="geodetic latitude of the local frame's origin")
+    origin_lon_deg: float = setting(6.6, ge=-180, le=180, unit="deg", doc="longitude of the local frame's origin")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Environment:
+    """The air the aircraft fly in (`6dof` and `twin` modes; the unicycle is the paper's still air)."""
+
+    wind_east_mps: float = setting(0.0, ge=-100, le=100, unit="m/s", scale="speed", doc="steady wind towards the east (where the air moves to)")
+    wind_north_mps: float = setting(0.0, ge=-100, le=100, unit="m/s", scale="speed", doc="steady wind towards the north")
+    turbulence_severity: int = setting(
+        0, ge=0, le=7, doc="MIL-F-8785C turbulence (JSBSim milspec): 0 none, 3 moderate, 7 severe; seeded per aircraft"
+    )
+
+    @property
+    def calm(self) -> bool:
+        return self.wind_east_mps == 0 and self.wind_north_mps == 0 and self.turbulence_severity == 0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    name: str = setting(pattern=NAME_PATTERN, pattern_doc=NAME_DOC, max_length=100, doc="run name: output goes to `OUT/<name>/`")
+    description: str = setting("", max_length=1000, doc="one line shown in the report")
+    seed: int = setting(0, ge=0, lt=INT64, doc="seed of the scenario's random generator")
+    simulation: Simulation = setting(doc="")
+    sensing: Sensing = setting(Sensing())
+    law: Law = setting(Law())
+    agents: tuple[Agent, ...] = setting(min_items=1, doc="")
+    sixdof: SixDof = setting(SixDof())
+    environment: Environment = setting(Environment())
+    blocked: BlockedRule = setting(BlockedRule())
+    expect: Expect = setting(Expect())
+
+    def cross_checks(self):
+        sim, sensing = self.simulation, self.sensing
+        if sim.tick_rate_hz % sensing.rate_hz:
+            yield "sensing.rate_hz", sensing.rate_hz, f"a divisor of simulation.tick_rate_hz ({sim.tick_rate_hz})"
+        else:
+            periods = sim.duration_s * sensing.rate_hz
+            if round(periods) < 1 or abs(periods - round(periods)) > 1e-9 * max(1.0, periods):
+                yield "simulation.duration_s", sim.duration_s, (
+                    f"a whole number (>= 1) of law periods of {1 / sensing.rate_hz:g} s (sensing.rate_hz = {sensing.rate_hz}) (s)"
+                )
+        if self.law.Ra_m >= sensing.Rs_m:
+            yield "law.Ra_m", self.law.Ra_m, f"a number < sensing.Rs_m ({sensing.Rs_m:g}) (m)"
+        seen = set()
+        for k, agent in enumerate(self.agents):
+            if agent.id in seen:
+                yield f"agents[{k}].id", agent.id, "an id not used by another agent"
+            seen.add(agent.id)
+        for a, b, gap in touching_starts(self.agents):
+            yield (
+                f"agents[{b}].start_m", list(self.agents[b].start_m),
+                f"a start clear of agents[{a}] ({self.agents[a].id}): centres {gap:.3g} m apart, closer than r_i + r_j "
+                f"({self.agents[a].radius_m + self.agents[b].radius_m:g} m): they would start in collision",
+            )
+
+    def sixdof_checks(self):
+        """What only the 6-DOF world needs (a unicycle run may use any tick rate)."""
+        sim, sensing, ap = self.simulation, self.sensing, self.sixdof.autopilot_rate_hz
+        if sim.tick_rate_hz % ap or ap % sensing.rate_hz:
+            yield Problem(
+                "sixdof.autopilot_rate_hz",
+                ap,
+                f"a divisor of simulation.tick_rate_hz ({sim.tick_rate_hz}) and a multiple of sensing.rate_hz ({sensing.rate_hz})",
+            )
+        for k, agent in enumerate(self.agents):
+            if agent.bank_limit_deg is not None:
+                yield Problem(
+                    f"agents[{k}].bank_limit_deg", agent.bank_limit_deg,
+                    "absent in 6dof and twin modes: the aircraft fly their profile's bank limit (envelope.bank_max_deg)",
+                )
+
+
+def touching_starts(agents):
+    """(a, b, centre distance) of agents whose start discs overlap (a < b)."""
+    from scipy.spatial import cKDTree
+
+    start = np.array([a.start_m for a in agents], dtype=float)
+    radius = np.array([a.radius_m for a in agents], dtype=float)
+    if len(agents) < 2:
+        return []
+    pairs = cKDTree(start).query_pairs(2.0 * float(radius.max()), output_type="ndarray")
+    out = []
+    for a, b in sorted(map(tuple, pairs)):
+        gap = float(np.hypot(*(start[b] - start[a])))
+        if gap < radius[a] + radius[b]:
+            out.append((int(a), int(b), gap))
+    return out
+
+
+def fleet_size_limit(n: int) -> str:
+    need = n * (n - 1) / 2 * PAIR_BYTES
+    return (f"at most {MAX_AGENTS} agents: the pair metrics keep {PAIR_BYTES} bytes for each of N (N - 1) / 2 pairs, "
+            f"{need / 1e9:.3g} GB for {n} agents ({MAX_AGENTS * (MAX_AGENTS - 1) / 2 * PAIR_BYTES / 1e9:.2g} GB at the limit)")
+
+
+# -- loading --------------------------------------------------------------
+
+def _parse_agents(raw: dict, problems: list[Problem]):
+    defaults = raw.pop("agent_defaults", {})
+    if not isinstance(defaults, dict):
+        problems.append(Problem("agent_defaults", defaults, "a table"))
+        defaults = {}
+    for name in defaults:
+        if name not in ENVELOPE_KEYS:
+            problems.append(
+                Problem(f"agent_defaults.{name}", defaults[name], f"; allowed keys: {', '.join(ENVELOPE_KEYS)}", unknown=True)
+            )
+    defaults = {k: v for k, v in defaults.items() if k in ENVELOPE_KEYS}
+    agents = raw.get("agents", ABSENT)
+    if agents is ABSENT:
+        return None
+    if not isinstance(agents, list) or not all(isinstance(a, dict) for a in agents) or not agents:
+        problems.append(Problem("agents", agents, "one or more [[agents]] tables"))
+        return ()
+    if len(agents) > MAX_AGENTS:
+        problems.append(Problem("agents", f"{len(agents)} agents", fleet_size_limit(len(agents))))
+        return ()
+    reported = set()
+    parsed = []
+    for k, table in enumerate(agents):
+        merged = {**defaults, **table}
+
+        def key_of(name, table=table, k=k):
+            from_defaults = name in ENVELOPE_KEYS and name not in table and name in defaults
+            return f"agent_defaults.{name}" if from_defaults else f"agents[{k}].{name}"
+
+        before = len(problems)
+        agent = build(Agent, merged, "", problems, key_of=key_of)
+        # A bad value in [agent_defaults] is reported once, not once per agent.
+        fresh = [p for p in problems[before:] if (p.key, repr(p.value)) not in reported]
+        reported.update((p.key, repr(p.value)) for p in fresh)
+        problems[before:] = fresh
+        parsed.append(agent)
+    return tuple(parsed)
+
+
+def parse_scenario(raw: dict, problems: list[Problem]) -> Scenario | None:
+    raw = dict(raw)
+    before = len(problems)
+    agents = _parse_agents(raw, problems)
+    raw.pop("agents", None)
+    if agents is None:
+        problems.append(Problem("agents", ABSENT, "one or more [[agents]] tables"))
+    elif any(a is None for a in agents):
+        agents = None
+    # The agents merge [agent_defaults], so they are parsed above; the
+    # generic builder checks every other table (and still reports its problems
+    # when the agents had some).
+    scenario = build(Scenario, raw, "", problems, provided={"agents": agents or ()}, also_allowed=("agent_defaults",))
+    if agents is None or len(problems) > before:
+        return None
+    return scenario
+
+
+def expand_encounter(raw: dict, problems: list[Problem]) -> None:
+    """Replace an ``[encounter]`` table by the agents it generates (in place)."""
+    table = raw.pop("encounter")
+    if "agents" in raw:
+        problems.append(Problem("agents", ABSENT, "; [encounter] generates the agents, so give no [[agents]] tables", unknown=True))
+        return
+    if not isinstance(table, dict):
+        problems.append(Problem("encounter", table, "a table"))
+        return
+    encounter = build(Encounter, table, "encounter", problems)
+    seed = raw.get("seed", 0)
+    defaults = raw.get("agent_defaults", {}) if isinstance(raw.get("agent_defaults", {}), dict) else {}
+    numbers = {k: defaults.get(k, agent_default(k)) for k in ("radius_m", "v_min_mps", "v_max_mps")}
+    finite = all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in numbers.values())
+    if encounter is None or not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < INT64 or not finite:
+        return  # reported above, or by the scenario's own checks
+    raw["agents"] = generate_agents(encounter, seed, problems=problems, **numbers)
+
+
+def scenario_from_table(raw: dict, source: str = "<table>", overrides=()) -> Scenario:
+    """Validate a scenario given as a table (a file, a generated encounter, a summary's copy)."""
+    problems: list[Problem] = []
+    raw = copy.deepcopy(raw)
+    overridden = apply_overrides(raw, overrides, problems)
+    if "encounter" in raw and not problems:
+        expand_encounter(raw, problems)
+    scenario = parse_scenario(raw, problems) if not problems else None
+    if problems or scenario is None:
+        raise ConfigError(source, problems, overridden)
+    return scenario
+
+
+def load_scenario(path, overrides=()) -> Scenario:
+    """Read, override and validate a scenario file; raise ConfigError listing every problem.
+
+    A ``summary.json`` is accepted too: it carries its fully resolved scenario."""
+    raw = read_table(path, "scenario (.toml) or summary (.json)")
+    if is_json(path):
+        raw = raw.get("scenario")
+        if not isinstance(raw, dict):
+            raise ConfigError(str(path), [Problem("scenario", ABSENT, 'a summary.json with a "scenario" table')])
+    return scenario_from_table(raw, str(path), overrides)

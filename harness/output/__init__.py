@@ -1,0 +1,1 @@
+"""What the harness writes: files committed whole, terminal tables, safe text."""

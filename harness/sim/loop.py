@@ -1,0 +1,210 @@
+"""The lockstep loop: one explicit order of operations per law step.
+
+Per law step (every ``tick_rate / sensing.rate`` ticks; integer ``tick``,
+time ``tick / tick_rate``, never accumulated):
+  1. the world reports the state of all agents, and is checked for divergence;
+  2. the monitors observe the interval since the last step, then every
+     candidate pair's closest approach over it;
+  3. waypoint acceptance: agents that reach their destination leave the
+     airspace; when none is left, the run ends;
+  4. sensing and the law give the (u, v) command; the world applies its
+     envelope to it, once, and holds it;
+  5. the recorder samples; the world advances to the next law step (the
+     6-DOF world runs its autopilot at its own rate and every FDM each tick).
+The state at the end of the duration is observed too, so samples cover it.
+"""
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from aircraft.jsbsim_fleet import SetupError
+from harness.results.summary import Failure
+from harness.sim.agents import AgentMonitor
+from harness.sim.approach import ApproachLog
+from harness.sim.guidance import Command, Guidance
+from harness.sim.neighbours import NeighbourFinder
+from harness.sim.separation import SeparationMonitor
+from harness.sim.setup import WORLDS, RunSetup
+from harness.sim.worlds import Observation, make_world
+
+
+@dataclass(frozen=True, eq=False)
+class Interval:
+    """What happened between two law steps, as every monitor reads it."""
+
+    ticks: int
+    active: np.ndarray  # agents flying during it
+    u_cmd_rad_s: np.ndarray  # the law's command, held
+    v_cmd_mps: np.ndarray
+    u_applied_rad_s: np.ndarray  # the command within the turn-rate envelope: what a perfect plant flies
+    turn_rate_limit_rad_s: np.ndarray  # the envelope's limit when it was applied
+    limited_ticks: np.ndarray  # ticks the envelope (or, in 6-DOF, the bank limit) cut the command
+    step_m: np.ndarray  # horizontal distance flown
+    obs: Observation  # the state at its end
+    bank_over_limit_frames: np.ndarray | None = None  # 6-DOF: frames with |bank| above the bank limit
+    bank_peak_rad: np.ndarray | None = None  # 6-DOF: largest |bank| over it
+
+
+class Trace:
+    """Time histories at law steps (for tests, plots and twin runs): arrays (steps, N)."""
+
+    FIELDS = ("position_m", "theta_rad", "theta_t_rad", "speed_cmd_mps", "turn_rate_cmd_rad_s", "w_max", "active")
+
+    def __init__(self):
+        self.tick: list[int] = []
+        self._rows = {name: [] for name in self.FIELDS}
+
+    def add(self, tick: int, obs: Observation, command: Command, active):
+        self.tick.append(tick)
+        values = (obs.position_m, obs.theta_rad, command.theta_t_rad, command.v_mps, command.u_rad_s, command.w_max, active)
+        for name, value in zip(self.FIELDS, values):
+            self._rows[name].append(np.array(value))
+
+    def __getattr__(self, name):
+        if name in Trace.FIELDS:
+            return np.array(self._rows[name])
+        raise AttributeError(name)
+
+
+class NoTrace:
+    def add(self, *args):
+        pass
+
+
+class NullRecorder:
+    """Records nothing: what a run without a recording is handed, so the loop has no branches."""
+
+    def __init__(self, every_ticks: int):
+        self.every_ticks = every_ticks
+
+    def sample(self, tick, obs, active, command):
+        pass
+
+    def events(self, tick, separation, limited):
+        separation.events.clear()
+
+    def arrived(self, tick, newly):
+        pass
+
+    def failed(self, tick, failure):
+        pass
+
+    def finish(self):
+        pass
+
+
+@dataclass(frozen=True, eq=False)
+class WorldRun:
+    """One world's flight: its monitors, as the summary reads them."""
+
+    kind: str
+    setup: RunSetup
+    separation: SeparationMonitor
+    agents: AgentMonitor
+    world_metrics: object  # the world's own monitor (6-DOF: InnerLoopMonitor)
+    failure: Failure | None
+    ended_tick: int
+    ended_by: str
+    trace: Trace | None
+    loop_wall_s: float = 0.0  # wall time of the loop alone (benchmarks; never in a summary)
+
+
+def reversal_threshold_rad_s(setup: RunSetup):
+    """The swing a turn command must make, each way, for its turning point to count as a
+    reversal: K x the blocked test's heading error (the navigation term's answer to a 5 deg
+    error), so that route-keeping wiggles do not count."""
+    return setup.law.navigation.K_per_s * math.radians(setup.flown.blocked.heading_error_min_deg)
+
+
+def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bool = False) -> WorldRun:
+    """Fly the run's scenario in one world (``kind``: "unicycle" or "6dof").
+
+    A ``recorder`` (:class:`harness.recording.world.WorldRecorder`) gets a
+    sample every ``recorder.every_ticks`` ticks and the run's events."""
+    if kind not in WORLDS:
+        raise ValueError(f"world {kind!r}: expected one of {', '.join(WORLDS)}")
+    rates, a = setup.rates, setup.agents
+    step_ticks = rates.law_every_ticks  # samples at the law rate; worlds step finer in between
+    recorder = recorder or NullRecorder(step_ticks)
+    history = Trace() if trace else NoTrace()
+    agents = AgentMonitor(a.n, rates.law_hz, setup.flown.blocked, reversal_threshold_rad_s(setup))
+    try:
+        world = make_world(setup, kind)
+    except SetupError as exc:
+        failure = Failure(exc.agent, 0.0, exc.cause)
+        recorder.failed(0, failure)
+        separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz)
+        return WorldRun(kind, setup, separation, agents, None, failure, 0, "failure", history if trace else None)
+    approach = ApproachLog(a.n, world.limit_name, a.v_min_mps)
+    separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz, approach_m=setup.flown.law.Ra_m, approach_log=approach)
+    world_metrics = world.monitor(setup)
+    guidance = Guidance(setup)
+    finder = NeighbourFinder(a.n)
+    # Dense fleets observe every pair (true minimum separations even for far
+    # pairs); large fleets only pairs that could sense each other.
+    pair_range_m = math.inf if finder.dense else guidance.sense_range_m
+    active = np.ones(a.n, dtype=bool)
+    command = guidance.initial()
+    failure, previous, ended_by = None, None, "duration"
+    report_every_ticks = max(step_ticks, (rates.duration_ticks // 100) // step_ticks * step_ticks)
+    started = time.perf_counter()
+
+    for tick in rates.law_ticks():
+        obs = world.observe()
+        diverged = world.failure(obs)
+        if diverged is not None:
+            failure = Failure(a.ids[diverged[0]], rates.time_s(tick), diverged[1])
+            recorder.failed(tick, failure)
+            ended_by = "failure"
+            break
+        previous = previous or obs
+        if tick > previous.tick:
+            interval = Interval(
+                tick - previous.tick, active, command.u_rad_s, command.v_mps, world.u_applied, world.turn_rate_limit_rad_s,
+                world.limited_ticks, np.linalg.norm(obs.position_m - previous.position_m, axis=1), obs, **world.interval_extras(),
+            )
+            for monitor in (agents, approach, world_metrics):
+                monitor.observe_interval(interval)
+        pairs = finder.pairs(obs.position_m, active, pair_range_m)
+        separation.observe(tick, tick - previous.tick, pairs[0], pairs[1], previous.position_m, obs.position_m, previous.position_3d_m, obs.position_3d_m)
+        previous = obs
+        if tick == rates.duration_ticks:
+            if tick % recorder.every_ticks == 0:
+                recorder.sample(tick, obs, active, command)
+            break
+        newly = guidance.arrivals(obs.position_m, active)
+        if newly.any():
+            agents.arrived(tick, newly)
+            recorder.arrived(tick, newly)
+            active = active & ~newly
+            if not active.any():  # everyone has left the airspace: nothing left to observe
+                ended_by = "all arrived"
+                if tick % recorder.every_ticks == 0:
+                    recorder.sample(tick, obs, active, command)
+                break
+            pairs = finder.pairs(obs.position_m, active, pair_range_m)
+        command = guidance.command(obs.position_m, obs.theta_rad, pairs, tick // step_ticks)
+        agents.observe_law(active, command)
+        history.add(tick, obs, command, active)
+        world.command(command.u_rad_s, command.v_mps)
+        recorder.events(tick, separation, (world.limited_ticks > 0) & active)
+        if tick % recorder.every_ticks == 0:
+            recorder.sample(tick, obs, active, command)
+        if recorder.every_ticks < step_ticks:
+            held = (active, command)  # the recorder copies what it keeps
+            world.advance(step_ticks, on_sample=lambda o: recorder.sample(o.tick, o, *held), sample_every_ticks=recorder.every_ticks)
+        else:
+            world.advance(step_ticks)
+        if progress is not None and tick % report_every_ticks == 0:
+            progress(tick / rates.duration_ticks)
+    loop_wall_s = time.perf_counter() - started
+    separation.finish()
+    agents.finish()
+    world_metrics.finish()
+    recorder.events(previous.tick if previous is not None else 0, separation, np.zeros(a.n, dtype=bool))
+    recorder.finish()
+    ended_tick = previous.tick if previous is not None else 0
+    return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, history if trace else None, loop_wall_s)
