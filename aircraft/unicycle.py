@@ -50,10 +50,10 @@ class UnicycleState:
 
 def apply_limits(u_rad_s, v_mps, limits: UnicycleLimits):
     """Clip commands into the envelope (the turn rate at the speed then flown); also
-    return where the turn-rate limit bit."""
+    return where the turn-rate limit bit, and the limit."""
     v_lim = np.clip(v_mps, limits.v_min_mps, limits.v_max_mps)
     limit = turn_rate_limit_rad_s(v_lim, limits.turn_rate_max_rad_s, limits.lateral_accel_max_mps2)
-    return clip_turn_rate(u_rad_s, limit), v_lim, np.abs(u_rad_s) > limit
+    return clip_turn_rate(u_rad_s, limit), v_lim, np.abs(u_rad_s) > limit, limit
 
 
 def unicycle_step(state: UnicycleState, u_rad_s, v_mps, dt_s: float) -> UnicycleState:
@@ -98,6 +98,6 @@ class UnicyclePlant:
 
     def step(self, u_rad_s, v_mps):
         """Apply the envelope, advance one tick; return the limited commands and limit flags."""
-        u, v, limited = apply_limits(u_rad_s, v_mps, self.limits)
+        u, v, limited, _ = apply_limits(u_rad_s, v_mps, self.limits)
         self.state = unicycle_step(self.state, u, v, self.dt_s)
         return u, v, limited

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.envelope import G_MPS2, guarded_speed
+from controllers.envelope import G_MPS2, guarded_airspeed  # noqa: F401 - the loops' guard, used here and by harness.gains
 from controllers.params import as_float_arrays, require
 
 
@@ -87,7 +87,6 @@ class Surfaces:
     bank_limited: np.ndarray  # the bank or bank-rate limit cut the demanded bank
 
 
-guarded_airspeed = guarded_speed  # the airspeed the loops divide by: at least 1 m/s
 
 
 def heading_rate(q_rad_s, r_rad_s, bank_rad, pitch_rad):

@@ -12,9 +12,9 @@ import numpy as np
 G_MPS2 = 9.80665
 
 
-def guarded_speed(speed_mps):
-    """The speed turn rates divide by: at least 1 m/s (a stalled aircraft is caught elsewhere)."""
-    return np.maximum(speed_mps, 1.0)
+def guarded_airspeed(airspeed_mps):
+    """The airspeed turn rates and the inner loops divide by: at least 1 m/s (a stalled aircraft is caught elsewhere)."""
+    return np.maximum(airspeed_mps, 1.0)
 
 
 def lateral_accel_max_mps2(bank_max_rad):
@@ -25,7 +25,7 @@ def lateral_accel_max_mps2(bank_max_rad):
 
 def turn_rate_limit_rad_s(speed_mps, turn_rate_max_rad_s, lateral_accel_max_mps2):
     """``min(u_max, a_max / V)``, per agent: ``inf`` where nothing limits the turn
-    (``speed_mps`` > 0: pass a measured airspeed through :func:`guarded_speed`)."""
+    (``speed_mps`` > 0: pass a measured airspeed through :func:`guarded_airspeed`)."""
     return np.minimum(turn_rate_max_rad_s, lateral_accel_max_mps2 / speed_mps)
 
 

@@ -1,6 +1,7 @@
 """The command line as a user meets it: in-process through main(), and one real process per exit status."""
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -46,7 +47,7 @@ def test_exit_2_bad_input_without_a_traceback():
 
 def test_exit_3_view_without_a_display(tmp_path):
     assert cli("run", HEAD_ON, "--out", tmp_path, *SET_FAST)[0] == 0
-    env_without_display = {k: v for k, v in __import__("os").environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env_without_display = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     r = subprocess.run([sys.executable, "-m", "harness", "view", str(tmp_path / "paper_head_on")], capture_output=True, text=True,
                        cwd=ROOT, env=env_without_display | {"PYTHONPATH": str(ROOT)}, timeout=60)
     assert r.returncode == 3, r.stderr

@@ -34,6 +34,7 @@ def test_a_step_sensitive_run_is_reported_and_exits_1(tmp_path):
     assert step["converged"] is False
     margin = next(f for f in step["figures"] if f["figure"] == "min margin m")
     # 1.18 m at 20 Hz against 1.70 m at 40, 80 and 160 Hz: the fine value is the converged one
+    # (1 mm: the figures as measured, to the digits quoted; the step moves them by 0.5 m)
     assert margin["coarse"] == pytest.approx(1.182, abs=1e-3) and margin["fine"] == pytest.approx(1.703, abs=1e-3)
     # at twice the rates it is converged
     code, out, _ = cli("run", STEP_SENSITIVE, "--check-step", "--no-record", "--out", tmp_path,

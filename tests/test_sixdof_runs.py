@@ -123,13 +123,13 @@ def test_turn_rate_limit_is_the_bank_limit_at_the_speed_flown():
     s = fly("paper_head_on", "6dof", "agent_defaults.aircraft=c172p")
     low, high = s.agents[0].turn_rate_limit_range_rad_s
     at = lambda v: G_MPS2 * math.tan(math.radians(30.0)) / v  # noqa: E731
-    # the limit follows the airspeed the aircraft flies: never below what its top speed allows,
-    # and (slowed towards Vmin = 44 m/s) well above it; 1 m/s of margin for the autopilot's speed error
+    # the limit follows the airspeed the aircraft flies: never below what the band's top (60 m/s)
+    # allows, and at cruise within 1 m/s of the commanded 55 m/s (the autopilot's speed error)
     assert at(60.0) <= low <= at(55.0 - 1.0)
+    # slowed towards Vmin = 44 m/s: within 2 m/s of it (the airspeed loop over- and undershoots the slow-down)
     assert at(44.0 + 2.0) <= high <= at(44.0 - 2.0)
-    # the applied command never exceeds the limit at the speed of that law step
-    run = flown_world("paper_head_on", "6dof", "agent_defaults.aircraft=c172p")
-    assert run.agents.max_turn_rate_rad_s.max() > at(55.0)  # it turned faster than the old top-of-band limit allowed
+    # and the aircraft used it: it turned faster than the old top-of-band limit allowed
+    assert max(a.max_turn_rate_rad_s for a in s.agents) > at(55.0)
 
 
 def test_bank_beyond_its_limit_is_reported_frame_by_frame(tmp_path):

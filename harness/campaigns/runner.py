@@ -39,12 +39,12 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None) -> 
         if doc is not None:
             rows[spec.index] = doc
         else:
-            todo.append(spec.index)
+            todo.append(spec)
     total = campaign.n_runs
     failed = sum(r["status"] != "completed" for r in rows.values())
     if progress:
         progress(len(rows), total, failed)
-    tasks = ((spec, (str(campaign.base), campaign.mode, spec.overrides)) for spec in map(campaign.spec, todo))
+    tasks = ((spec, (str(campaign.base), campaign.mode, spec.overrides)) for spec in todo)
     for spec, result in executor.run(tasks):
         doc = _row(campaign, spec, result)
         write_json_atomic(runs_dir / f"{spec.index:06d}.json", doc)

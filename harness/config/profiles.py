@@ -14,7 +14,7 @@ from pathlib import Path
 
 import aircraft
 from aircraft.jsbsim_fleet import JSBSimModel
-from controllers.autopilot import G_MPS2
+from controllers.envelope import lateral_accel_max_mps2, turn_rate_limit_rad_s
 from controllers.autopilot import AutopilotGains
 from harness.output.files import write_text_atomic
 from harness.config.files import read_table
@@ -109,7 +109,8 @@ class Profile:
 
     def turn_rate_limit_rad_s(self, speed_mps: float) -> float:
         """Steady coordinated turn at the bank limit: g tan(phi_max) / V."""
-        return G_MPS2 * math.tan(math.radians(self.envelope.bank_max_deg)) / speed_mps
+        accel = lateral_accel_max_mps2(math.radians(self.envelope.bank_max_deg))
+        return float(turn_rate_limit_rad_s(speed_mps, math.inf, accel))
 
     def jsbsim_model(self) -> JSBSimModel:
         if self.model.source == "bundled":

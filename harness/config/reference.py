@@ -8,9 +8,12 @@ from harness.config.sweepfile import RandomDesign, SweepFile
 HEADER = ["| key | default | allowed | 6-DOF paper units scale it as | meaning |", "|---|---|---|---|---|"]
 
 
+def _esc(text: str) -> str:
+    return text.replace("|", "\\|")  # a literal bar would end the Markdown cell
+
+
 def _row(key, default, allowed, scale, doc) -> str:
-    esc = lambda text: text.replace("|", "\\|")  # noqa: E731 - a literal bar would end the Markdown cell
-    return f"| `{key}` | {esc(default)} | {esc(allowed)} | {scale} | {esc(doc)} |"
+    return f"| `{key}` | {_esc(default)} | {_esc(allowed)} | {scale} | {_esc(doc)} |"
 
 
 def scenario_reference() -> str:
@@ -29,6 +32,5 @@ def sweep_reference() -> str:
     lines = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
     rows = [r for r in reference_rows(SweepFile) if not r[0].startswith("random.")] + list(reference_rows(RandomDesign, "random."))
     for key, default, allowed, _, doc in rows:
-        esc = lambda text: text.replace("|", "\\|")  # noqa: E731
-        lines.append(f"| `{key}` | {esc(default)} | {esc(allowed)} | {esc(doc)} |")
+        lines.append(f"| `{key}` | {_esc(default)} | {_esc(allowed)} | {_esc(doc)} |")
     return "\n".join(lines)

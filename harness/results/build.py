@@ -1,5 +1,7 @@
 """From a run's monitors to its typed summary (built once, complete: nothing is added after)."""
 
+from dataclasses import fields
+
 import numpy as np
 
 from harness.config.schema import to_table
@@ -89,8 +91,6 @@ def build_summary(setup, runs: list) -> Summary:
         description=flown.description,
         source=setup.source,
         mode=setup.mode,
-        status=result.status,
-        failure=result.failure,
         seed=flown.seed,
         law=flown.law.kind,
         overrides=tuple(setup.overrides),
@@ -104,13 +104,7 @@ def build_summary(setup, runs: list) -> Summary:
             integrator=INTEGRATORS[head.kind],
             autopilot_rate_hz=rates.autopilot_hz,
         ),
-        min_separation_m=result.min_separation_m,
-        min_margin_m=result.min_margin_m,
-        closest_pair=result.closest_pair,
-        intrusions=result.intrusions,
-        all_arrived=result.all_arrived,
-        pairs=result.pairs,
-        agents=result.agents,
+        **{f.name: getattr(result, f.name) for f in fields(WorldResult)},  # the headed world's result, flat
         expect=evaluate(flown.expect.for_world(head.kind), result),
         scenario=to_table(setup.scenario),
         flown_scenario=to_table(flown) if setup.mode != "unicycle" else None,

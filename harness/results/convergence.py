@@ -23,6 +23,9 @@ from harness.results.records import to_json
 MARGIN_FRACTION_OF_CONTACT = 0.01
 TIME_LAW_PERIODS = 2
 BLOCKED_FRACTION_OF_DURATION = 0.01
+# Times are tick / rate at both rates, so a change of exactly two law periods can come out a
+# few ulp above it: 1 ns, far below any period, keeps that case within.
+TIME_ROUNDING_S = 1e-9
 
 
 @dataclass(frozen=True)
@@ -88,15 +91,16 @@ def _world_figures(prefix, coarse, fine, law_period_s: float, duration_s: float)
     same("all arrived", coarse.all_arrived, fine.all_arrived)
     contact = (coarse.min_separation_m - coarse.min_margin_m) if coarse.min_margin_m is not None else 0.0
     tol = MARGIN_FRACTION_OF_CONTACT * contact
-    tol_text = f"{tol:.3g} m (1 % of r_i + r_j)"
+    tol_text = f"{tol:.3g} m ({MARGIN_FRACTION_OF_CONTACT:.0%} of r_i + r_j)"
     near("min margin m", coarse.min_margin_m, fine.min_margin_m, tol, tol_text)
     near("min separation m", coarse.min_separation_m, fine.min_separation_m, tol, tol_text)
     latest = [max((a.arrival_time_s for a in w.agents), default=None) if w.all_arrived else None for w in (coarse, fine)]
     t_tol = TIME_LAW_PERIODS * law_period_s
-    near("latest arrival s", latest[0], latest[1], t_tol + 1e-9, f"{t_tol:g} s (two law periods)")
+    near("latest arrival s", latest[0], latest[1], t_tol + TIME_ROUNDING_S, f"{t_tol:g} s ({TIME_LAW_PERIODS} law periods)")
     blocked = [max(a.blocked_s for a in w.agents) for w in (coarse, fine)]
     b_tol = max(t_tol, BLOCKED_FRACTION_OF_DURATION * duration_s)
-    near("longest blocked s", blocked[0], blocked[1], b_tol + 1e-9, f"{b_tol:g} s (two law periods or 1 % of the duration)")
+    near("longest blocked s", blocked[0], blocked[1], b_tol + TIME_ROUNDING_S,
+         f"{b_tol:g} s ({TIME_LAW_PERIODS} law periods or {BLOCKED_FRACTION_OF_DURATION:.0%} of the duration)")
     return out
 
 

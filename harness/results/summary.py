@@ -7,7 +7,7 @@ one way in and out of JSON (:mod:`harness.results.records`). SI units, times
 in seconds from the start of the run (``tick / tick_rate_hz``).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from harness.config.scaling import Scaling
 from harness.results.records import flattened, from_json, optional, to_json
@@ -211,8 +211,7 @@ class Summary:
     @property
     def world(self) -> WorldResult:
         """The top-level world's result (the aircraft's in 6-DOF and twin runs)."""
-        return WorldResult(self.status, self.failure, self.min_separation_m, self.min_margin_m, self.closest_pair,
-                           self.intrusions, self.all_arrived, self.pairs, self.agents)
+        return WorldResult(**{f.name: getattr(self, f.name) for f in fields(WorldResult)})
 
     def agent(self, agent_id: str) -> AgentRecord:
         return next(a for a in self.agents if a.id == agent_id)

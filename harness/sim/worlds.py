@@ -17,7 +17,7 @@ from aircraft.geodesy import LocalFrame
 from aircraft.jsbsim_fleet import JSBSimFleet
 from aircraft.unicycle import UnicycleLimits, UnicyclePlant, apply_limits
 from controllers.autopilot import AutopilotGains
-from controllers.envelope import clip_turn_rate, guarded_speed, turn_rate_limit_rad_s
+from controllers.envelope import clip_turn_rate, guarded_airspeed, turn_rate_limit_rad_s
 from harness.sim.inner_loop import InnerLoopMonitor, NoWorldMetrics
 from harness.sim.setup import RunSetup
 
@@ -63,8 +63,7 @@ class UnicycleWorld:
 
     def command(self, u_rad_s, v_mps):
         """The envelope, once: the speed into its band, the turn rate within the limit at that speed."""
-        self.u_applied, self.v_applied, self._limited = apply_limits(u_rad_s, v_mps, self.limits)
-        self.turn_rate_limit_rad_s = turn_rate_limit_rad_s(self.v_applied, self.limits.turn_rate_max_rad_s, self.limits.lateral_accel_max_mps2)
+        self.u_applied, self.v_applied, self._limited, self.turn_rate_limit_rad_s = apply_limits(u_rad_s, v_mps, self.limits)
 
     def advance(self, n_ticks: int, on_sample=None, sample_every_ticks: int = 0):
         """Step ``n_ticks``; ``on_sample(observation)`` every ``sample_every_ticks`` ticks in between."""
@@ -141,7 +140,7 @@ class SixDofWorld:
     def command(self, u_rad_s, v_mps):
         """The turn rate within what the aircraft can turn at its airspeed now,
         ``g tan(phi_max) / V`` (and its own limit); the autopilot flies the bank."""
-        self.turn_rate_limit_rad_s = turn_rate_limit_rad_s(guarded_speed(self.state.airspeed_mps), self.turn_rate_max_rad_s, self.lateral_accel_max_mps2)
+        self.turn_rate_limit_rad_s = turn_rate_limit_rad_s(guarded_airspeed(self.state.airspeed_mps), self.turn_rate_max_rad_s, self.lateral_accel_max_mps2)
         self.u_applied = clip_turn_rate(u_rad_s, self.turn_rate_limit_rad_s)
         self._clipped = self.u_applied != u_rad_s
         self.v_applied = v_mps
