@@ -204,10 +204,10 @@ def test_version_and_bare_command():
     assert code == 0 and "usage: harness" in out and "run" in out and "sweep" in out
 
 
-def test_readme_references_are_the_generated_ones():
-    readme = (ROOT / "README.md").read_text()
-    assert scenario_reference() in readme, "README's scenario reference is stale: paste `harness reference`"
-    assert sweep_reference() in readme, "README's sweep reference is stale: paste `harness reference sweep`"
+def test_documented_references_are_the_generated_ones():
+    page = (ROOT / "docs" / "reference.md").read_text()
+    assert scenario_reference() in page, "docs/reference.md's scenario reference is stale: paste `harness reference`"
+    assert sweep_reference() in page, "docs/reference.md's sweep reference is stale: paste `harness reference sweep`"
 
 
 def test_a_second_signal_during_cleanup_does_not_cut_it_short(tmp_path):
