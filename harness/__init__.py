@@ -2,4 +2,62 @@
 
 Orchestration only: scenario files, the lockstep loop, metrics and the CLI.
 The laws live in ``controllers``, the plants in ``aircraft``.
+
+From Python (see ``docs/python-api.md``)::
+
+    from harness import load_scenario, run, sweep, analyse_gains
+    result = run("scenarios/paper_head_on.toml", out="runs")
+    result.summary.min_margin_m, result.timeseries
+
+The names are imported on first use, so ``import harness`` (and
+``harness --help``) load neither JSBSim, Rerun, pandas nor matplotlib.
 """
+
+import importlib
+import sys
+import types
+
+# public name -> the module that defines it
+_API = {
+    "load_scenario": "harness.config.scenario",
+    "run": "harness.api",
+    "read_run": "harness.api",
+    "sweep": "harness.api",
+    "analyse_gains": "harness.api",
+    "RunResult": "harness.api",
+    "SweepResult": "harness.api",
+    "read_timeseries": "harness.results.timeseries",
+    "plot_run": "harness.plot",
+    "Summary": "harness.results.summary",
+    "ConfigError": "harness.config.schema",
+}
+
+__all__ = sorted(_API)
+
+
+def __getattr__(name):
+    if name in _API:
+        return getattr(importlib.import_module(_API[name]), name)
+    raise AttributeError(f"module 'harness' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__
+
+
+class _Harness(types.ModuleType):
+    """``harness.run`` is the API's :func:`harness.api.run`. Importing the module
+    ``harness/run.py`` would bind it over that name (Python sets a package's
+    attribute for each submodule it imports); this setter lets it go by. The
+    module stays importable as ``from harness.run import fly``."""
+
+    @property
+    def run(self):
+        return importlib.import_module("harness.api").run
+
+    @run.setter
+    def run(self, module):
+        pass  # the import system binding harness/run.py; sys.modules["harness.run"] holds it
+
+
+sys.modules[__name__].__class__ = _Harness

@@ -1,5 +1,5 @@
 """The command line: ``harness run``, ``check``, ``view``, ``snapshot``, ``bench``, ``gains``,
-``sweep``, ``baseline``, ``reference``.
+``sweep``, ``baseline``, ``reference``, ``plot``.
 
 Exit status: 0 when the run completed and its [expect] holds, 1 when it does
 not (or the run failed), 2 on bad input (with a message, never a traceback),
@@ -74,6 +74,7 @@ def cmd_run(args) -> int:
     from harness.output.files import RunFolder, write_json_atomic
     from harness.results.console import render
     from harness.results.convergence import render_step_check
+    from harness.results.timeseries import FILE_NAME, ParquetSink
     from harness.run import check_step, fly, record_every_ticks
     from harness.sim.setup import prepare_run
 
@@ -87,7 +88,8 @@ def cmd_run(args) -> int:
     progress = progress_printer(scenario.name)
     with interrupts():  # the cleanup below runs with further signals ignored
         try:
-            summary = fly(setup, progress=progress, record_dir=folder.staging if record else None, record_rate_hz=args.record_rate)
+            series = ParquetSink(folder.staging / FILE_NAME, setup)
+            summary = fly(setup, progress=progress, record_dir=folder.staging if record else None, record_rate_hz=args.record_rate, series=series)
             step = check_step(setup, summary, progress_printer(f"{scenario.name} at twice the rates")) if args.check_step else None
             write_json_atomic(folder.staging / "summary.json", summary.to_json())
             if step is not None:
@@ -101,7 +103,7 @@ def cmd_run(args) -> int:
     print(render(summary))
     if step is not None:
         print("\n" + render_step_check(step))
-    wrote = "summary.json" + (" and recording.rrd" if record else "") + (" and step_check.json" if step else "")
+    wrote = "summary.json, timeseries.parquet" + (" and recording.rrd" if record else "") + (" and step_check.json" if step else "")
     print(f"\nwrote {printable(folder.target)}/{wrote}  ({time.monotonic() - started:.1f} s wall)")
     passed = summary.expect.passed and (step is None or step.converged)
     return EXIT_OK if passed else EXIT_FAILED
@@ -297,7 +299,7 @@ def make_parser() -> argparse.ArgumentParser:
         )
         p.add_argument("--mode", choices=MODES, default="unicycle", help="unicycle (the paper's model), 6dof (JSBSim aircraft) or twin (both, compared); default unicycle")
 
-    run = sub.add_parser("run", help="fly a scenario and write OUT/<name>/summary.json and recording.rrd")
+    run = sub.add_parser("run", help="fly a scenario and write OUT/<name>/summary.json, timeseries.parquet and recording.rrd")
     scenario_args(run)
     run.add_argument("--out", default="runs", help="output directory (default: runs)")
     run.add_argument("--no-record", action="store_true", help="do not write OUT/<name>/recording.rrd")
@@ -364,6 +366,10 @@ def make_parser() -> argparse.ArgumentParser:
     ref = sub.add_parser("reference", help="print a file reference (Markdown), generated from the schema")
     ref.add_argument("what", nargs="?", choices=("scenario", "sweep"), default="scenario", help="which file (default: scenario)")
     ref.set_defaults(func=cmd_reference)
+
+    from harness.plot import add_parser as add_plot_parser
+
+    add_plot_parser(sub)
     return parser
 
 

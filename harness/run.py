@@ -35,12 +35,14 @@ def record_every_ticks(setup: RunSetup, rate_hz: int | None) -> int:
     return tick_hz // rate
 
 
-def fly(setup: RunSetup, progress=None, record_dir=None, record_rate_hz=None) -> Summary:
+def fly(setup: RunSetup, progress=None, record_dir=None, record_rate_hz=None, series=None) -> Summary:
     """Fly a prepared run and return its summary.
 
     With ``record_dir`` the run is also recorded to ``record_dir/recording.rrd``
     (see :mod:`harness.recording`); the recording is closed, complete, however
-    the run ends (failure, exception, interrupt)."""
+    the run ends (failure, exception, interrupt). With ``series`` (a sink of
+    :mod:`harness.results.timeseries`) every world's time series goes to it;
+    the sink is closed however the run ends."""
     every = record_every_ticks(setup, record_rate_hz) if record_dir is not None else setup.rates.law_every_ticks
     recording = None if record_dir is None else Recording(record_dir, setup, every)
     worlds = setup.worlds
@@ -49,12 +51,15 @@ def fly(setup: RunSetup, progress=None, record_dir=None, record_rate_hz=None) ->
         for k, kind in enumerate(worlds):
             recorder = None if recording is None else WorldRecorder(recording, setup, ghost=k > 0)
             part = None if progress is None else (lambda f, k=k: progress((k + f) / len(worlds)))
-            runs.append(simulate(setup, kind, recorder, progress=part, trace=len(worlds) > 1))
+            runs.append(simulate(setup, kind, recorder, progress=part, trace=len(worlds) > 1, series=series))
         summary = build_summary(setup, runs)
     except BaseException as exc:
         if recording is not None:
             recording.close(ended_by="interrupted" if isinstance(exc, (KeyboardInterrupt, SystemExit)) else "error")
         raise
+    finally:
+        if series is not None:
+            series.close()
     if recording is not None:
         recording.properties(summary)
         recording.close()

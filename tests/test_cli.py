@@ -76,7 +76,7 @@ def test_run_writes_a_summary_and_prints_a_table(tmp_path):
     assert summary["seed"] == 1 and summary["law"] == "roelofsen2015"
     assert summary["scenario"]["law"]["K_per_s"] == 0.6  # parameters travel with the result
     assert summary["overrides"] == list(FAST)
-    assert sorted(p.name for p in (tmp_path / "paper_head_on").iterdir()) == ["recording.rrd", "summary.json"]
+    assert sorted(p.name for p in (tmp_path / "paper_head_on").iterdir()) == ["recording.rrd", "summary.json", "timeseries.parquet"]
     assert [p.name for p in tmp_path.iterdir()] == ["paper_head_on"]  # no staging folder left behind
 
 

@@ -126,7 +126,7 @@ def test_no_record_writes_no_recording_and_drops_an_older_one(tmp_path):
     assert cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, *SET_FAST)[0] == 0
     assert cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, "--no-record", *SET_FAST)[0] == 0
     # the folder holds one run's files: the older run's recording does not stay beside the new summary
-    assert sorted(p.name for p in (tmp_path / "paper_head_on").iterdir()) == ["summary.json"]
+    assert sorted(p.name for p in (tmp_path / "paper_head_on").iterdir()) == ["summary.json", "timeseries.parquet"]
 
 
 def test_verify_rejects_a_truncated_recording(tail_chase, tmp_path):
@@ -182,7 +182,7 @@ def test_concurrent_runs_into_one_folder_each_commit_a_whole_run(tmp_path):
         _, err = p.communicate(timeout=120)
         assert p.returncode == 0, err
     run_dir = tmp_path / "paper_head_on"
-    assert sorted(p.name for p in run_dir.iterdir()) == ["recording.rrd", "summary.json"]
+    assert sorted(p.name for p in run_dir.iterdir()) == ["recording.rrd", "summary.json", "timeseries.parquet"]
     assert verify_rrd(run_dir / "recording.rrd") == 0
     assert not list(tmp_path.glob(".*"))  # every staging folder committed or gone
 
@@ -229,7 +229,7 @@ def test_stale_directories_where_files_belong_do_not_stop_a_run(tmp_path):
     (run_dir / "recording.rrd.partial").mkdir()
     code, _, err = cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path, *SET_FAST)
     assert code == 0, err
-    assert sorted(p.name for p in run_dir.iterdir()) == ["recording.rrd", "summary.json"]
+    assert sorted(p.name for p in run_dir.iterdir()) == ["recording.rrd", "summary.json", "timeseries.parquet"]
     assert verify_rrd(run_dir / "recording.rrd") == 0
 
 

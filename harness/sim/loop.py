@@ -9,8 +9,9 @@ time ``tick / tick_rate``, never accumulated):
      airspace; when none is left, the run ends;
   4. sensing and the law give the (u, v) command; the world applies its
      envelope to it, once, and holds it;
-  5. the recorder samples; the world advances to the next law step (the
-     6-DOF world runs its autopilot at its own rate and every FDM each tick).
+  5. the recorder samples and the time series takes its rows; the world
+     advances to the next law step (the 6-DOF world runs its autopilot at
+     its own rate and every FDM each tick).
 The state at the end of the duration is observed too, so samples cover it.
 """
 
@@ -28,6 +29,7 @@ from harness.sim.guidance import Command, Guidance
 from harness.sim.neighbours import NeighbourFinder
 from harness.sim.separation import SeparationMonitor
 from harness.sim.setup import WORLDS, RunSetup
+from harness.sim.timeseries import NoSeries, SeriesCollector
 from harness.sim.worlds import Observation, make_world
 
 
@@ -119,17 +121,20 @@ def reversal_threshold_rad_s(setup: RunSetup):
     return setup.law.navigation.K_per_s * math.radians(setup.flown.blocked.heading_error_min_deg)
 
 
-def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bool = False) -> WorldRun:
+def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bool = False, series=None) -> WorldRun:
     """Fly the run's scenario in one world (``kind``: "unicycle" or "6dof").
 
     A ``recorder`` (:class:`harness.recording.world.WorldRecorder`) gets a
-    sample every ``recorder.every_ticks`` ticks and the run's events."""
+    sample every ``recorder.every_ticks`` ticks and the run's events; a
+    ``series`` sink (:mod:`harness.results.timeseries`) gets this world's
+    rows of the time series, one per agent and law step."""
     if kind not in WORLDS:
         raise ValueError(f"world {kind!r}: expected one of {', '.join(WORLDS)}")
     rates, a = setup.rates, setup.agents
     step_ticks = rates.law_every_ticks  # samples at the law rate; worlds step finer in between
     recorder = recorder or NullRecorder(step_ticks)
     history = Trace() if trace else NoTrace()
+    rows = NoSeries() if series is None else SeriesCollector(setup, kind, series)
     agents = AgentMonitor(a.n, rates.law_hz, setup.flown.blocked, reversal_threshold_rad_s(setup))
     try:
         world = make_world(setup, kind)
@@ -171,7 +176,9 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         pairs = finder.pairs(obs.position_m, active, pair_range_m)
         separation.observe(tick, tick - previous.tick, pairs[0], pairs[1], previous.position_m, obs.position_m, previous.position_3d_m, obs.position_3d_m)
         previous = obs
+        flying, observed = active, pairs  # the step's rows read the fleet as the separation monitor saw it
         if tick == rates.duration_ticks:
+            rows.add(tick, obs, flying, observed)
             if tick % recorder.every_ticks == 0:
                 recorder.sample(tick, obs, active, command)
             break
@@ -182,6 +189,7 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
             active = active & ~newly
             if not active.any():  # everyone has left the airspace: nothing left to observe
                 ended_by = "all arrived"
+                rows.add(tick, obs, flying, observed)
                 if tick % recorder.every_ticks == 0:
                     recorder.sample(tick, obs, active, command)
                 break
@@ -190,6 +198,7 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         agents.observe_law(active, command)
         history.add(tick, obs, command, active)
         world.command(command.u_rad_s, command.v_mps)
+        rows.add(tick, obs, flying, observed, command, world.u_applied)
         recorder.events(tick, separation, (world.limited_ticks > 0) & active)
         if tick % recorder.every_ticks == 0:
             recorder.sample(tick, obs, active, command)
@@ -203,6 +212,7 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     loop_wall_s = time.perf_counter() - started
     separation.finish()
     agents.finish()
+    rows.finish()
     world_metrics.finish()
     recorder.events(previous.tick if previous is not None else 0, separation, np.zeros(a.n, dtype=bool))
     recorder.finish()

@@ -1,0 +1,231 @@
+"""The Python API: scenarios, runs, sweeps and gain analyses from a notebook or a script.
+
+    from harness import load_scenario, run, sweep, analyse_gains
+
+    result = run("scenarios/paper_head_on.toml", "6dof", out="runs")
+    result.summary.min_margin_m             # the same figure summary.json holds
+    result.timeseries.groupby("agent", observed=True).margin_m.min()
+
+Everything here is what the command line does, returned as typed, frozen
+results instead of printed; bad input raises
+:class:`harness.config.schema.ConfigError` (its ``render()`` names the file,
+the key and what was expected). ``docs/python-api.md`` documents every name.
+"""
+
+import dataclasses
+import os
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+from harness.config.scenario import Scenario, load_scenario, scenario_from_table
+from harness.config.schema import ABSENT, ConfigError, Problem, to_table
+from harness.output.files import RunFolder, write_json_atomic
+from harness.output.progress import campaign_progress, progress_printer
+from harness.results.summary import Summary
+from harness.results.timeseries import FILE_NAME, MemorySink, ParquetSink, read_timeseries
+
+__all__ = ["RunResult", "SweepResult", "analyse_gains", "load_scenario", "read_run", "run", "sweep"]
+
+SUMMARY, RECORDING = "summary.json", "recording.rrd"
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """One run: its summary, its time series and the files written (None where not written)."""
+
+    summary: Summary  # every figure of summary.json (harness.results.summary)
+    timeseries: "pandas.DataFrame"  # one row per agent and law step (docs/python-api.md, *Time series*)
+    run_dir: Path | None  # OUT/<name>/, or None for a run that wrote nothing
+    summary_path: Path | None
+    recording_path: Path | None
+    timeseries_path: Path | None
+
+    @property
+    def passed(self) -> bool:
+        """The scenario's [expect] criteria hold (what ``harness run`` exits 0 for)."""
+        return self.summary.expect.passed
+
+
+@dataclass(frozen=True, eq=False)
+class SweepResult:
+    """One campaign: its tables as DataFrames and the files in its output folder."""
+
+    name: str
+    results: "pandas.DataFrame"  # results.csv: one row per run
+    aggregate: "pandas.DataFrame"  # aggregate.csv: one row per design point
+    out_dir: Path  # OUT/<name>/
+    results_path: Path
+    aggregate_path: Path
+    report_path: Path
+    plots: tuple[Path, ...]
+    ran: int  # runs flown by this call (the others were kept from a previous pass)
+
+    @property
+    def all_completed(self) -> bool:
+        """Every run completed (what ``harness sweep`` exits 0 for)."""
+        return bool((self.results["status"] == "completed").all())
+
+
+def _fraction_progress(label: str):
+    """``show(fraction)``: the live line on a terminal, a line per tenth elsewhere (a notebook's stderr)."""
+    live = progress_printer(label)
+    if live is not None:
+        return live
+    start, last = time.monotonic(), [-1]
+
+    def show(fraction: float):
+        tenth = int(10 * fraction)
+        if tenth != last[0]:
+            last[0] = tenth
+            print(f"{label}: {fraction:.0%}  {time.monotonic() - start:.1f} s", file=sys.stderr, flush=True)
+
+    return show
+
+
+def _done(show) -> None:
+    if show is not None:  # a run that ends early (all arrived) reports its last step before the duration
+        show(1.0)
+
+
+def _scenario(scenario, overrides) -> tuple[Scenario, str]:
+    if isinstance(scenario, Scenario):
+        if overrides:  # validated the way a file's --set is
+            scenario = scenario_from_table(to_table(scenario), scenario.name, overrides)
+        return scenario, scenario.name
+    if isinstance(scenario, (str, os.PathLike)):
+        return load_scenario(scenario, overrides), str(scenario)
+    raise ConfigError("run()", [Problem("scenario", repr(scenario)[:80], "a scenario file's path or a Scenario from load_scenario()")])
+
+
+def run(scenario, mode: str = "unicycle", *, set=(), out=None, record: bool = True, record_rate_hz: int | None = None, progress=True) -> RunResult:
+    """Fly ``scenario`` (a path, or a :class:`Scenario` from :func:`load_scenario`) in ``mode``.
+
+    ``set``: overrides as on the command line (``("law.K_per_s=0.8",)``).
+    With ``out`` the run writes ``OUT/<name>/`` as ``harness run --out OUT``
+    does (``summary.json``, ``timeseries.parquet`` and, with ``record``,
+    ``recording.rrd`` at ``record_rate_hz``, default the law rate), replaced
+    as one unit; without it nothing is written and the time series is kept
+    in memory. ``progress``: True for a line on stderr, False for none, or a
+    callable taking the fraction done.
+
+        result = run("scenarios/paper_five_crossing.toml", set=("law.Ra_m=2",))
+        result.summary.min_margin_m, result.passed
+        result.timeseries.query("agent == 'a1'")[["time_s", "margin_m"]]
+    """
+    from harness.run import fly, record_every_ticks
+    from harness.sim.setup import prepare_run
+
+    overrides = (set,) if isinstance(set, str) else tuple(set)
+    scenario, source = _scenario(scenario, overrides)
+    setup = prepare_run(scenario, mode, source, overrides)
+    show = _fraction_progress(f"{scenario.name} ({mode})") if progress is True else (progress or None)
+    if out is None:
+        sink = MemorySink(setup)
+        summary = fly(setup, progress=show, series=sink)
+        _done(show)
+        return RunResult(summary, sink.frame(), None, None, None, None)
+    if record:
+        record_every_ticks(setup, record_rate_hz)  # a bad rate is bad input, before anything is written
+    folder = RunFolder(Path(out), scenario.name)
+    try:
+        series = ParquetSink(folder.staging / FILE_NAME, setup)
+        summary = fly(setup, progress=show, record_dir=folder.staging if record else None, record_rate_hz=record_rate_hz, series=series)
+        write_json_atomic(folder.staging / SUMMARY, summary.to_json())
+        folder.commit()
+        _done(show)
+    except BaseException:  # the folder stays as it was; a cut-short recording is kept, named so
+        folder.abandon({name: name for name in ("recording.error.rrd", "recording.interrupted.rrd")})
+        raise
+    target = folder.target
+    return RunResult(summary, read_timeseries(target / FILE_NAME), target, target / SUMMARY, target / RECORDING if record else None, target / FILE_NAME)
+
+
+def read_run(run_dir) -> RunResult:
+    """A run written before (``harness run`` or ``run(out=...)``) read back from its folder.
+
+        result = read_run("runs/paper_head_on")
+        result.summary.closest_pair, len(result.timeseries)
+    """
+    from harness.config.files import read_table
+
+    folder = Path(run_dir)
+    summary_path = folder / SUMMARY
+    if not summary_path.is_file():
+        raise ConfigError(str(folder), [Problem("", ABSENT, f"a run folder holding {SUMMARY}: run `harness run SCENARIO` first")])
+    document = read_table(summary_path, "run summary (.json)")
+    try:
+        summary = Summary.from_json(document)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(str(summary_path), [Problem("", ABSENT, f"a summary.json written by `harness run` ({exc})")]) from None
+    recording = folder / RECORDING
+    return RunResult(
+        summary, read_timeseries(folder / FILE_NAME), folder, summary_path, recording if recording.is_file() else None, folder / FILE_NAME
+    )
+
+
+def sweep(file, *, workers: int | None = None, out="runs", scheduler: str | None = None, progress=True) -> SweepResult:
+    """Run the campaign of sweep ``file`` into ``OUT/<name>/``, as ``harness sweep`` does, and read its tables.
+
+    ``workers``: local processes (default one per core); ``scheduler``: a Dask
+    scheduler's address instead. An interrupted campaign resumes where it
+    stopped when called again. ``progress``: True for a line on stderr per
+    tenth of the runs, False for none, or a callable ``(done, total, failed)``.
+
+        result = sweep("scenarios/sweeps/crossing_angle_ra.toml", workers=2)
+        result.results.groupby("law.Ra_m").min_margin_m.min()
+    """
+    import pandas as pd
+
+    from harness.campaigns.executors import executor_for
+    from harness.campaigns.report import write_outputs
+    from harness.campaigns.runner import run_campaign
+    from harness.campaigns.sweep import load_sweep
+
+    campaign = load_sweep(file)
+    out_dir = Path(out) / campaign.name
+    executor = executor_for(workers or os.cpu_count() or 1, scheduler)
+    show = campaign_progress(f"sweep {campaign.name}") if progress is True else (progress or None)
+    rows, ran = run_campaign(campaign, out_dir, executor, progress=show)
+    outputs = write_outputs(campaign, rows, out_dir)
+    results, aggregate = out_dir / "results.csv", out_dir / "aggregate.csv"
+    return SweepResult(
+        campaign.name, pd.read_csv(results), pd.read_csv(aggregate), out_dir, results, aggregate, out_dir / "report.md",
+        tuple(out_dir / p for p in outputs["plots"]), ran,
+    )
+
+
+def analyse_gains(aircraft, *, set=None, progress=True):
+    """Judge an aircraft's inner-loop gains, as ``harness gains AIRCRAFT`` does, without writing a report.
+
+    ``aircraft``: a profile name (``aircraft/profiles/NAME.toml``) or a loaded
+    :class:`harness.config.profiles.Profile`; ``set``: changed gains,
+    ``{"roll_kp": 0.3}``. Returns a :class:`harness.gains.analysis.GainAnalysis`
+    (``.passed``, ``.failures()``, ``.points[k].loops[m].margins``).
+
+        analysis = analyse_gains("aerosonde", set={"roll_kp": 0.3})
+        analysis.passed, analysis.failures()
+    """
+    from harness.config.profiles import Gains, Profile, available_profiles, load_profile
+    from harness.gains.analysis import analyse
+
+    if not isinstance(aircraft, Profile):
+        if aircraft not in available_profiles():
+            raise ConfigError("analyse_gains()", [Problem("aircraft", aircraft, f"one of {', '.join(available_profiles())}")])
+        aircraft = load_profile(aircraft)
+    names = {f.name for f in dataclasses.fields(Gains)}
+    changed = dict(set or {})
+    problems = [
+        Problem(f"set.{key}", value, f"a number >= 0 for one of {', '.join(sorted(names))}")
+        for key, value in changed.items()
+        if key not in names or isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < float("inf")
+    ]
+    if problems:
+        raise ConfigError("analyse_gains()", problems)
+    gains = dataclasses.replace(aircraft.gains, **{k: float(v) for k, v in changed.items()})
+    show = _fraction_progress(f"gains {aircraft.name}") if progress is True else (progress or None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # python-control's notes on discrete-time margins and unused signals
+        return analyse(dataclasses.replace(aircraft, gains=gains), aircraft.autopilot_gains(gains), progress=show)

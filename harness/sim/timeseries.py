@@ -1,0 +1,132 @@
+"""The loop's side of the time series: one row per agent at every law step, in blocks.
+
+A step costs a few array copies into preallocated blocks and one compiled
+pass over the step's candidate pairs (the nearest-neighbour margin); unit
+conversions run once per block, when it goes to the sink
+(:mod:`harness.results.timeseries`: the file, or memory).
+"""
+
+import math
+
+import numba
+import numpy as np
+
+from harness.results.timeseries import ROWS_PER_GROUP, WORLD_NAMES, columns_for, empty_block
+
+# per-step fields kept in the blocks: (name, 6-DOF only)
+_FIELDS = (
+    ("east_m", False), ("north_m", False), ("theta_rad", False), ("speed_mps", False), ("turn_rate_rad_s", False),
+    ("u_cmd_rad_s", False), ("u_applied_rad_s", False), ("speed_cmd_mps", False), ("w_max", False), ("theta_t_rad", False),
+    ("margin_m", False), ("bank_rad", True), ("altitude_m", True), ("load_factor_g", True),
+)
+
+
+class NoSeries:
+    """What a run without a time series is handed, so the loop has no branches."""
+
+    def add(self, *args):
+        pass
+
+    def finish(self):
+        pass
+
+
+class SeriesCollector:
+    """One world's rows, buffered in blocks of :data:`ROWS_PER_GROUP` rows and handed to ``sink``."""
+
+    def __init__(self, setup, kind: str, sink):
+        a = setup.agents
+        self.sink = sink
+        self.n = a.n
+        self.radius_m = np.ascontiguousarray(a.radius_m, dtype=float)
+        self.tick_hz = setup.rates.tick_hz
+        self.columns = columns_for(setup.mode)
+        self.world_code = WORLD_NAMES.index(kind)
+        self.sixdof = kind == "6dof"
+        self.steps = max(1, ROWS_PER_GROUP // max(self.n, 1))  # law steps per block
+        self.tick = np.zeros(self.steps, dtype=np.int64)
+        self.active = np.zeros((self.steps, self.n), dtype=bool)
+        self.values = {name: np.full((self.steps, self.n), np.nan) for name, only_6dof in _FIELDS if self.sixdof or not only_6dof}
+        self.k = 0  # steps in the current block
+
+    def add(self, tick: int, obs, active, pairs, command=None, u_applied_rad_s=None):
+        """The state at law step ``tick``: ``active`` and ``pairs`` (i, j, centre distance) as the
+        separation monitor saw them; ``command`` and the command within the envelope, None at the last step."""
+        k, v = self.k, self.values
+        self.tick[k] = tick
+        self.active[k] = active
+        v["east_m"][k] = obs.position_m[:, 0]
+        v["north_m"][k] = obs.position_m[:, 1]
+        v["theta_rad"][k] = obs.theta_rad
+        v["speed_mps"][k] = obs.speed_mps
+        v["turn_rate_rad_s"][k] = obs.turn_rate_rad_s
+        if command is None:
+            for name in ("u_cmd_rad_s", "u_applied_rad_s", "speed_cmd_mps", "w_max", "theta_t_rad"):
+                v[name][k] = np.nan
+        else:
+            v["u_cmd_rad_s"][k] = command.u_rad_s
+            v["u_applied_rad_s"][k] = u_applied_rad_s
+            v["speed_cmd_mps"][k] = command.v_mps
+            v["w_max"][k] = command.w_max
+            v["theta_t_rad"][k] = command.theta_t_rad
+        i, j, distance_m = pairs
+        _nearest_margin(i, j, distance_m, self.radius_m, v["margin_m"][k])
+        if self.sixdof:
+            v["bank_rad"][k] = obs.bank_rad
+            v["altitude_m"][k] = obs.altitude_m
+            v["load_factor_g"][k] = obs.load_factor
+        self.k += 1
+        if self.k == self.steps:
+            self._flush()
+
+    def finish(self):
+        if self.k:
+            self._flush()
+
+    def _flush(self):
+        k, n, v = self.k, self.n, self.values
+        block = empty_block(self.columns, k * n)  # 6-DOF columns stay NaN for the unicycle world of a twin run
+        flat = {name: values[:k].reshape(-1) for name, values in v.items()}
+        block["world"][:] = self.world_code
+        block["tick"] = np.repeat(self.tick[:k], n)
+        block["time_s"] = block["tick"] / self.tick_hz
+        block["agent"] = np.tile(np.arange(n, dtype=np.int32), k)
+        block["active"] = self.active[:k].reshape(-1).copy()
+        block["east_m"], block["north_m"] = flat["east_m"].copy(), flat["north_m"].copy()
+        block["heading_deg"] = _compass_deg(flat["theta_rad"])
+        block["speed_mps"] = flat["speed_mps"].copy()
+        # the paper's rates turn counter-clockwise; compass rates (and bank) turn clockwise
+        block["turn_rate_dps"] = 0.0 - np.degrees(flat["turn_rate_rad_s"])  # 0.0 - x: no -0.0 for a straight line
+        block["turn_rate_cmd_dps"] = 0.0 - np.degrees(flat["u_cmd_rad_s"])
+        block["turn_rate_applied_dps"] = 0.0 - np.degrees(flat["u_applied_rad_s"])
+        block["speed_cmd_mps"], block["w_max"] = flat["speed_cmd_mps"].copy(), flat["w_max"].copy()
+        block["target_heading_deg"] = _compass_deg(flat["theta_t_rad"])
+        block["margin_m"] = flat["margin_m"].copy()
+        if self.sixdof:
+            block["bank_deg"] = np.degrees(flat["bank_rad"])
+            block["altitude_m"], block["load_factor_g"] = flat["altitude_m"].copy(), flat["load_factor_g"].copy()
+        self.sink.write(block)
+        self.k = 0
+
+
+def _compass_deg(theta_rad: np.ndarray) -> np.ndarray:
+    """The paper's theta (CCW from east, rad) as a compass heading in [0, 360) deg."""
+    heading = np.mod(90.0 - np.degrees(theta_rad), 360.0)
+    return np.where(heading >= 360.0, heading - 360.0, heading)  # mod can round a tiny negative up to 360
+
+
+@numba.njit(cache=True)
+def _nearest_margin(i, j, distance_m, radius_m, out):
+    """``out[a]``: min over the pairs (a, b) of distance - r_a - r_b; NaN for an agent in no pair.
+    Compiled: numpy's per-call overhead on a handful of pairs was the cost."""
+    out[:] = math.inf
+    for e in range(i.shape[0]):
+        a, b = i[e], j[e]
+        margin = distance_m[e] - radius_m[a] - radius_m[b]
+        if margin < out[a]:
+            out[a] = margin
+        if margin < out[b]:
+            out[b] = margin
+    for a in range(out.shape[0]):
+        if out[a] == math.inf:
+            out[a] = math.nan

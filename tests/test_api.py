@@ -1,0 +1,95 @@
+"""The Python API: typed results, what it writes (and does not), cheap imports, the example script."""
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+from conftest import ROOT, fly, scenario_path, verify_rrd
+
+from harness import ConfigError, RunResult, SweepResult, analyse_gains, load_scenario, read_run, run, sweep
+
+
+def test_run_without_out_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = run(scenario_path("paper_head_on"), progress=False)
+    assert list(tmp_path.iterdir()) == []
+    assert isinstance(result, RunResult) and isinstance(result.timeseries, pd.DataFrame)
+    assert (result.run_dir, result.summary_path, result.recording_path, result.timeseries_path) == (None,) * 4
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.summary = None
+    # the same figures as the loop's own summary
+    assert result.summary.min_margin_m == fly("paper_head_on").min_margin_m
+    assert result.passed
+
+
+def test_run_with_out_writes_the_run_folder(tmp_path):
+    result = run(scenario_path("paper_head_on"), out=tmp_path, progress=False)
+    assert result.run_dir == tmp_path / "paper_head_on"
+    assert sorted(p.name for p in result.run_dir.iterdir()) == ["recording.rrd", "summary.json", "timeseries.parquet"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper_head_on"]  # no staging folder left
+    assert verify_rrd(result.recording_path) == 0
+    assert json.loads(result.summary_path.read_text())["min_margin_m"] == result.summary.min_margin_m
+    again = read_run(result.run_dir)
+    assert again.summary == result.summary
+    pd.testing.assert_frame_equal(again.timeseries, result.timeseries, check_exact=True)
+
+
+def test_run_accepts_a_loaded_scenario_and_overrides():
+    scenario = load_scenario(scenario_path("paper_head_on"))
+    a = run(scenario, set=("law.Ra_m=8",), progress=False)
+    b = run(scenario_path("paper_head_on"), set=("law.Ra_m=8",), progress=False)
+    assert a.summary.min_margin_m == b.summary.min_margin_m != fly("paper_head_on").min_margin_m
+    pd.testing.assert_frame_equal(a.timeseries, b.timeseries, check_exact=True)
+
+
+def test_bad_input_is_a_config_error(tmp_path):
+    with pytest.raises(ConfigError) as bad:
+        run(scenario_path("paper_head_on"), set=("law.K_per_s=-1",), out=tmp_path, progress=False)
+    assert "law.K_per_s" in bad.value.render()
+    assert list(tmp_path.iterdir()) == []  # refused before anything was written
+    with pytest.raises(ConfigError, match="no such file"):
+        run(tmp_path / "missing.toml", progress=False)
+    with pytest.raises(ConfigError, match="aircraft"):
+        analyse_gains("no_such_aircraft")
+    with pytest.raises(ConfigError, match="set.roll_kp"):
+        analyse_gains("aerosonde", set={"roll_kp": -1.0})
+
+
+def test_sweep_returns_its_tables(tmp_path):
+    result = sweep(ROOT / "docs" / "examples" / "small_sweep.toml", workers=1, out=tmp_path, progress=False)
+    assert isinstance(result, SweepResult) and result.out_dir == tmp_path / "head_on_ra"
+    assert len(result.results) == 8 and result.all_completed  # 4 values of Ra x 2 seeds
+    assert sorted(result.results["law.Ra_m"].unique()) == [1.0, 2.0, 4.0, 8.0]
+    assert result.report_path.is_file() and all(p.is_file() for p in result.plots)
+    # a wider Ra starts avoiding earlier: the worst margin grows with it
+    worst = result.results.groupby("law.Ra_m").min_margin_m.min()
+    assert worst.is_monotonic_increasing
+    again = sweep(ROOT / "docs" / "examples" / "small_sweep.toml", workers=1, out=tmp_path, progress=False)
+    assert again.ran == 0  # resumed: every run kept
+    pd.testing.assert_frame_equal(again.results, result.results)
+
+
+def test_import_harness_loads_no_heavy_module():
+    code = (
+        "import sys, harness; "
+        "heavy = [m for m in ('jsbsim', 'rerun', 'pandas', 'pyarrow', 'matplotlib', 'numba') if m in sys.modules]; "
+        "import harness.run; from harness import run; from harness.run import fly; "
+        "print(heavy, run.__module__, fly.__module__)"
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout
+    assert out.split() == ["[]", "harness.api", "harness.run"]  # the module harness.run does not hide the function
+
+
+def test_the_example_script_runs(tmp_path):
+    script = ROOT / "docs" / "examples" / "read_results.py"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr
+    for name in ("margin_vs_ra.png", "bank_and_turn_rate.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "largest |bank|" in done.stdout
