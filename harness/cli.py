@@ -1,5 +1,5 @@
 """The command line: ``harness run``, ``check``, ``view``, ``snapshot``, ``bench``, ``gains``,
-``sweep``, ``baseline``, ``reference``.
+``sweep``, ``baseline``, ``aircraft``, ``reference``.
 
 Exit status: 0 when the run completed and its [expect] holds, 1 when it does
 not (or the run failed), 2 on bad input (with a message, never a traceback),
@@ -16,6 +16,7 @@ import threading
 import time
 from pathlib import Path
 
+from harness.airframes.command import add_parser as add_aircraft_parser
 from harness.config.schema import ABSENT, ConfigError, Problem
 from harness.output.progress import campaign_progress, progress_printer
 from harness.output.text import printable
@@ -360,6 +361,8 @@ def make_parser() -> argparse.ArgumentParser:
     base.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
     base.add_argument("--check-step", action="store_true", help="check: also fly each at twice the rates and fail where a scenario recorded as converged no longer is")
     base.set_defaults(func=cmd_baseline)
+
+    add_aircraft_parser(sub)
 
     ref = sub.add_parser("reference", help="print a file reference (Markdown), generated from the schema")
     ref.add_argument("what", nargs="?", choices=("scenario", "sweep"), default="scenario", help="which file (default: scenario)")

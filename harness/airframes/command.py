@@ -1,0 +1,335 @@
+"""``harness aircraft new MODEL``: a profile for any JSBSim model, from where it trims to checked gains.
+
+1. find the model (``harness.airframes.models``) and scan level FULL trims over a speed range;
+2. propose the envelope and the rest of the profile (``harness.airframes.propose``), with
+   ``--set`` replacing any proposed value;
+3. trim at the three design points, design the gains at cruise (``harness.gains.design``),
+   judge them at all three (``harness.gains.analysis``), write the gains report;
+4. write ``OUT/profiles/NAME.toml`` only if every check passes; otherwise say which
+   failed and print the command that retries with changed targets.
+
+Exit 0 when the profile is written, 1 when the gains fail their checks (or cannot be
+designed to the targets), 2 on bad input, an unknown model or a speed that does not trim.
+"""
+
+import copy
+import dataclasses
+import math
+import re
+import shlex
+import sys
+import warnings
+from pathlib import Path
+
+from aircraft.jsbsim_fleet import SetupError
+from aircraft.linear_model import linearize
+from harness.airframes.models import SEARCH_PATH_ENV, bundled_models, find_model
+from harness.airframes.profile_file import profile_of, render_profile, write_profile
+from harness.airframes.propose import PITCH_MAX_DEG, NoUsableBand, propose
+from harness.airframes.trim_scan import TrimScan, scan_speeds, trim_at, trim_scan
+from harness.config.overrides import apply_overrides, parse_key_path
+from harness.config.profiles import Gains
+from harness.config.scenario import NAME_DOC, NAME_PATTERN
+from harness.config.schema import ABSENT, ConfigError, Problem
+from harness.gains.analysis import LAW_SEPARATION, GainAnalysis, analyse, design_points
+from harness.gains.design import DesignError, design_gains
+from harness.gains.report import md_table, render, write_report
+from harness.output.files import write_text_atomic
+from harness.output.progress import progress_printer
+from harness.output.tables import cell, text_table
+
+EXIT_OK, EXIT_FAILED = 0, 1
+DEFAULT_SPEEDS = "5:400:5"
+DEFAULT_ALTITUDE_M = 1000.0  # the shipped profiles' altitude
+MAX_ALTITUDE_M = 30000.0  # sixdof.altitude_m's bound
+MAX_SPEED_MPS = 2000.0
+MAX_TRIMS = 2000
+SETTABLE = ("description", "envelope", "limits", "design", "defaults")
+RETRY_FACTOR = 0.7  # a suggested bandwidth is this fraction of the failing one (a separation, its inverse)
+
+
+def add_parser(sub) -> None:
+    aircraft = sub.add_parser("aircraft", help="bring in a JSBSim model: trim scan, proposed profile, designed and checked gains")
+    actions = aircraft.add_subparsers(dest="aircraft_command", parser_class=type(aircraft), metavar="ACTION", required=True)
+    new = actions.add_parser(
+        "new", help="scan where MODEL trims, propose its envelope, design and check its gains, write OUT/profiles/NAME.toml if they pass",
+    )
+    new.add_argument("model", metavar="MODEL", help="JSBSim model name: on the aircraft search path (--aircraft-path, $HARNESS_AIRCRAFT_PATH) or bundled with JSBSim")
+    new.add_argument("--out", default=".", metavar="DIR", help="writes DIR/profiles/NAME.toml and the gains report in DIR/gains/NAME/ (default: .)")
+    new.add_argument("--altitude", type=float, default=DEFAULT_ALTITUDE_M, metavar="M", help=f"altitude of the scan and the design points, m (default {DEFAULT_ALTITUDE_M:g})")
+    new.add_argument("--aircraft-path", action="append", default=[], metavar="DIR", help="a search directory holding models/aircraft/MODEL/MODEL.xml (repeatable; searched first)")
+    new.add_argument("--name", metavar="NAME", help="profile name (default: MODEL)")
+    new.add_argument("--speeds", default=DEFAULT_SPEEDS, metavar="LO:HI:STEP", help=f"airspeeds scanned, m/s (default {DEFAULT_SPEEDS})")
+    new.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="replace a proposed value by its key in the profile, e.g. design.roll_bandwidth_rad_s=2 or defaults.collision_radius_m=300 (repeatable)",
+    )
+    new.add_argument("--force", action="store_true", help="replace an existing OUT/profiles/NAME.toml")
+    new.set_defaults(func=cmd_aircraft_new)
+
+
+def cmd_aircraft_new(args) -> int:
+    return aircraft_new(
+        args.model, Path(args.out), args.altitude, args.aircraft_path, args.name, args.speeds, args.set, args.force,
+        progress_of=progress_printer,
+    )
+
+
+def _speeds(text: str, problems: list) -> tuple[float, ...]:
+    try:
+        lo, hi, step = (float(x) for x in text.split(":"))
+        if not (0 < lo < hi <= MAX_SPEED_MPS and step > 0 and math.isfinite(step)):
+            raise ValueError
+        speeds = scan_speeds(lo, hi, step)
+        if len(speeds) > MAX_TRIMS:
+            raise ValueError
+        return speeds
+    except ValueError:
+        problems.append(Problem("--speeds", text, f"LO:HI:STEP in m/s with 0 < LO < HI <= {MAX_SPEED_MPS:g}, STEP > 0 and at most {MAX_TRIMS} speeds"))
+        return ()
+
+
+def _grouped_failures(scan: TrimScan, rows) -> list:
+    """Consecutive failures saying the same thing as one row (their speed range)."""
+    out, run = [], []
+
+    def flush():
+        if run:
+            speeds = f"{run[0].speed_mps:g}" if len(run) == 1 else f"{run[0].speed_mps:g}-{run[-1].speed_mps:g}"
+            out.append((speeds, "fails", "-", "-", "-", "-", run[0].complaint))
+            run.clear()
+
+    for r in rows:
+        if r.trimmed or (run and r.complaint != run[0].complaint):
+            flush()
+        if r.trimmed:
+            out.append((f"{r.speed_mps:g}", "trims", cell(100 * r.throttle, ".0f"), cell(r.alpha_deg, ".2f"), cell(r.pitch_trim, ".3f"), cell(r.elevator_deg, ".2f"), ""))
+        else:
+            run.append(r)
+    flush()
+    return out
+
+
+SCAN_HEADER = ("speed m/s", "level trim", "throttle %", "alpha deg", "pitch trim", "elevator deg", "JSBSim said")
+
+
+def scan_table(scan: TrimScan, grouped: bool = True, pad: bool = True) -> tuple:
+    rows = _grouped_failures(scan, scan.results) if grouped else [
+        (f"{r.speed_mps:g}", "trims" if r.trimmed else "fails", cell(100 * r.throttle, ".0f"), cell(r.alpha_deg, ".2f"),
+         cell(r.pitch_trim, ".3f"), cell(r.elevator_deg, ".2f"), r.complaint)
+        for r in scan.results
+    ]
+    if pad:  # JSBSim's words read left to right: pad them so the table's right alignment keeps them left
+        width = max(len(SCAN_HEADER[-1]), *(len(r[-1]) for r in rows))
+        return SCAN_HEADER[:-1] + (SCAN_HEADER[-1].ljust(width),), [r[:-1] + (r[-1].ljust(width),) for r in rows]
+    return SCAN_HEADER, rows
+
+
+def _said(scan: TrimScan) -> str:
+    return "; ".join(f"{row[0]} m/s: {row[6]}" for row in _grouped_failures(scan, scan.results))
+
+
+def aircraft_new(model_name, out: Path, altitude_m, aircraft_path, name, speeds_text, sets, force=False, progress_of=lambda label: None) -> int:
+    source = f"harness aircraft new {model_name}"
+    name = name or model_name
+    problems: list[Problem] = []
+    if not re.fullmatch(NAME_PATTERN, name) or len(name) > 100:
+        problems.append(Problem("--name", name, f"a profile name: {NAME_DOC}, at most 100 characters"))
+    if not (isinstance(altitude_m, float) and 0 < altitude_m <= MAX_ALTITUDE_M):
+        problems.append(Problem("--altitude", altitude_m, f"an altitude in m, > 0 and <= {MAX_ALTITUDE_M:g}"))
+    speeds = _speeds(speeds_text, problems)
+    if not re.fullmatch(NAME_PATTERN, model_name):
+        problems.append(Problem("MODEL", model_name, f"a JSBSim model name: {NAME_DOC}"))
+    for text in sets:
+        try:
+            head = parse_key_path(text.partition("=")[0].strip())[0]
+        except ValueError:
+            continue  # apply_overrides reports it below
+        if head not in SETTABLE or text.startswith("defaults.altitude_m"):
+            problems.append(Problem("--set", text, f"a proposed key under {', '.join(SETTABLE)} (the altitude is --altitude; the gains are designed)"))
+    if problems:
+        raise ConfigError(source, problems)
+    found, looked = find_model(model_name, aircraft_path)
+    if found is None:
+        where = "; ".join(str(p) for p in looked)
+        raise ConfigError(source, [Problem(
+            "MODEL", model_name,
+            f"a JSBSim model: no {model_name}.xml in {where} (search: --aircraft-path, ${SEARCH_PATH_ENV}, the package's aircraft/, "
+            f"then JSBSim's bundled models: {', '.join(bundled_models())})",
+        )])
+    path = out / "profiles" / f"{name}.toml"
+    if path.exists() and not force:
+        raise ConfigError(source, [Problem("--name", name, f"a profile not yet written: {path} exists (--force replaces it)")])
+
+    scan = trim_scan(found.model, altitude_m, speeds, progress_of(f"trim scan {model_name}"))
+    print(f"{model_name} ({found.source}: {found.file}): level FULL trim at {altitude_m:g} m, {len(speeds)} speeds")
+    print("\n".join(text_table(*scan_table(scan))))
+    if scan.band is None:
+        raise ConfigError(source, [Problem(
+            "--altitude", altitude_m,
+            f"{model_name} does not trim level at any speed from {speeds[0]:g} to {speeds[-1]:g} m/s at {altitude_m:g} m; JSBSim said: {_said(scan)}. "
+            "Try a lower --altitude or another --speeds range.", note=True,
+        )])
+    lowest, highest = scan.band
+    gaps = scan.gaps()
+    print(f"\ntrimmable band: {lowest:g}-{highest:g} m/s" + (f" (outside it, also trims at some speeds; fails at {', '.join(f'{g:g}' for g in gaps)} m/s)" if gaps else ""))
+
+    description = f"{model_name} ({'bundled JSBSim model' if found.source == 'bundled' else f'JSBSim model, {found.source}'}), proposed from its trim scan"
+    try:
+        proposal = propose(scan, name, found.source, description)
+    except NoUsableBand as exc:
+        raise ConfigError(source, [Problem("--altitude", altitude_m, f"{model_name} at {altitude_m:g} m: {exc}. Try another --altitude.", note=True)]) from None
+    table = copy.deepcopy(proposal.table)
+    why = dict(proposal.why)
+    problems = []
+    overridden = apply_overrides(table, sets, problems)
+    if problems:
+        raise ConfigError(source, problems)
+    for key in overridden:
+        section, _, leaf = key.partition(".")
+        proposed = proposal.table.get(section, {}).get(leaf, ABSENT) if leaf else proposal.table.get(section, ABSENT)
+        was = f" (proposed {proposed!r}: {why[key]})" if key in why else ""
+        why[key] = f"set by --set{was}"
+    placeholder = Gains(**{f.name: 0.0 for f in dataclasses.fields(Gains)} | {"pitch_max_deg": PITCH_MAX_DEG})
+    profile = profile_of(table, placeholder, f"{source} (the proposed profile, with --set)", found.model, overridden)
+    for key, point in zip(("v_min_mps", "cruise_mps", "v_max_mps"), design_points(profile)):  # every speed the design and the checks fly must trim
+        result, _ = trim_at(found.model, point.speed_mps, point.altitude_m)
+        if not result.trimmed:
+            raise ConfigError(source, [Problem(
+                f"envelope.{key}", point.speed_mps,
+                f"{model_name} does not trim level at this design point, {point.speed_mps:g} m/s at {point.altitude_m:g} m: {result.complaint}", note=True,
+            )], overridden)
+        why[f"envelope.{key}"] += f"; trims at {100 * result.throttle:.0f} % throttle, alpha {result.alpha_deg:.1f} deg"
+
+    print("\nproposed profile:")
+    rows = [(f"{section}.{k}", cell(v, "g"), why.get(f"{section}.{k}", "")) for section in ("envelope", "defaults", "limits", "design") for k, v in table[section].items()]
+    widths = [max(len(r[c]) for r in rows) for c in range(2)]
+    print("\n".join(f"  {key:<{widths[0]}}  {value:>{widths[1]}}  {source_of}" for key, value, source_of in rows))
+
+
+    retry = _retry_command(model_name, out, altitude_m, aircraft_path, name, speeds_text, force)
+    report_dir = out / "gains" / name
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # python-control's notes on discrete-time margins and unused signals
+        try:
+            cruise = design_points(profile)[1]
+            design = design_gains(linearize(profile.jsbsim_model(), cruise), profile.design, PITCH_MAX_DEG)
+        except DesignError as exc:
+            print(f"\n{source}: the design cannot meet design.{exc.key} = {exc.value:g}: expected {exc.expected}; no profile written", file=sys.stderr)
+            print(f"try: {retry} {_sets(sets, {f'design.{exc.key}': _retry_value(exc.key, exc.value)})}", file=sys.stderr)
+            return EXIT_FAILED
+        except (SetupError, ValueError) as exc:
+            raise ConfigError(source, [Problem("MODEL", model_name, f"a model the gain design can linearize: {exc}", note=True)]) from None
+        profile = dataclasses.replace(profile, gains=design.gains)
+        try:
+            analysis = analyse(profile, profile.autopilot_gains(), progress=progress_of(f"gains {name}"))
+        except (SetupError, ValueError) as exc:
+            raise ConfigError(source, [Problem("MODEL", model_name, f"a model the gain checks can fly: {exc}", note=True)]) from None
+    print("\n" + render(analysis, design))
+    report = write_report(analysis, design, report_dir)
+    write_text_atomic(report_dir / "trim_scan.md", _scan_markdown(scan, model_name))
+    print(f"report: {report} (trim table: {report_dir / 'trim_scan.md'})")
+    if not analysis.passed:
+        print(f"\n{source}: the designed gains fail their checks (above); no profile written", file=sys.stderr)
+        tried = []
+        for hint, change in _suggestions(analysis, table):
+            if change in tried:  # two checks asking for the same change: one retry
+                continue
+            tried.append(change)
+            print(f"  {hint}", file=sys.stderr)
+            print(f"    try: {retry} {_sets(sets, change)}", file=sys.stderr)
+        return EXIT_FAILED
+
+    header = [
+        f"{description}.",
+        f"Proposed by `harness aircraft new {model_name}` from a level FULL trim scan at {altitude_m:g} m: trims from {lowest:g} to {highest:g} m/s",
+        f"({speeds_text} m/s scanned; the table: ../gains/{name}/trim_scan.md). Each value says where it came from.",
+    ]
+    text = render_profile(table, design.gains, why, header, f"designed by `harness aircraft new {model_name}` from [design]")
+    write_profile(path, text, table, design.gains)
+    print(f"profile written to {path}")
+    if found.source == "path":
+        print(f"runs find its model on the search path: keep {found.file.parents[3]} on --aircraft-path or ${SEARCH_PATH_ENV}")
+    return EXIT_OK
+
+
+def _scan_markdown(scan: TrimScan, model_name: str) -> str:
+    band = scan.band
+    head = f"# Level FULL trim of {model_name} at {scan.altitude_m:g} m\n\nTrimmable band: {band[0]:g}-{band[1]:g} m/s. Wingspan {scan.wingspan_m:.2f} m.\n\n"
+    return head + "\n".join(md_table(*scan_table(scan, grouped=False, pad=False)).split("\n")) + "\n"
+
+
+def _retry_value(key: str, value: float) -> float:
+    return float(f"{(value / RETRY_FACTOR if key.endswith('separation') else value * RETRY_FACTOR):.3g}")
+
+
+def _suggestions(analysis: GainAnalysis, table: dict) -> list[tuple[str, dict]]:
+    """(what to try, {key: value}) for each kind of failed check, from the targets that act on it."""
+    design, out, seen = table["design"], [], set()
+    loop_key = {
+        "roll": "roll_bandwidth_rad_s", "turn rate": "turn_separation", "pitch": "pitch_bandwidth_rad_s",
+        "altitude": "altitude_separation", "airspeed": "airspeed_bandwidth_rad_s", "yaw damper": "dutch_roll_damping",
+    }
+    for p in analysis.points:
+        at = f"{p.point.speed_mps:g} m/s"
+        for lp in p.loops:
+            key = loop_key[lp.loop]
+            if not lp.passed and key not in seen:
+                seen.add(key)
+                slower = "raise" if key.endswith("separation") else "lower"
+                out.append((f"{lp.loop} loop margins fail at {at}: {slower} design.{key}", {f"design.{key}": _retry_value(key, design[key])}))
+        if not p.law.passed and "law" not in seen:
+            seen.add("law")
+            # the law's bandwidth scales as 1 / radius (K V / r, 2 V / Ra): the radius that brings the ratio to LAW_SEPARATION
+            radius = math.ceil(table["defaults"]["collision_radius_m"] * LAW_SEPARATION / p.law.ratio / 5.0) * 5.0
+            out.append((
+                f"turn-rate loop only {p.law.ratio:.2f}x the law's bandwidth at {at} (need {LAW_SEPARATION:g}x): a larger collision radius slows the law",
+                {"defaults.collision_radius_m": radius},
+            ))
+        if not p.stable and "stable" not in seen:
+            seen.add("stable")
+            out.append((f"closed loop unstable at {at}: slower roll and pitch loops", {
+                "design.roll_bandwidth_rad_s": _retry_value("roll_bandwidth_rad_s", design["roll_bandwidth_rad_s"]),
+                "design.pitch_bandwidth_rad_s": _retry_value("pitch_bandwidth_rad_s", design["pitch_bandwidth_rad_s"]),
+            }))
+        env = table["envelope"]
+        edge = "v_min_mps" if p.point.speed_mps == env["v_min_mps"] else "v_max_mps" if p.point.speed_mps == env["v_max_mps"] else None
+        for s in p.steps:
+            if s.passed or (s.name, "steps") in seen:
+                continue
+            seen.add((s.name, "steps"))
+            failing_at = [q.point.speed_mps for q in analysis.points if not next(x for x in q.steps if x.name == s.name).passed]
+            if edge and len(failing_at) == 1:
+                inward = env[edge] + 0.25 * (env["cruise_mps"] - env[edge])  # a quarter of the way to cruise
+                out.append((
+                    f"{s.name} step: JSBSim departs from the linear model at {at}, the band's edge only: a narrower band",
+                    {f"envelope.{edge}": float(f"{inward:.3g}")},
+                ))
+            else:
+                out.append((
+                    f"{s.name} step: JSBSim departs from the linear model at {', '.join(f'{v:g}' for v in failing_at)} m/s: this model has a "
+                    "nonlinearity its linearization lacks (an actuator's hysteresis or rate limit, its own flight control system) that "
+                    "no design target removes; the linear margins above cannot be trusted for it. Slower loops may bring it within the bound",
+                    {"design.roll_bandwidth_rad_s": _retry_value("roll_bandwidth_rad_s", design["roll_bandwidth_rad_s"])}
+                    if s.name == "turn rate" else {"design.airspeed_bandwidth_rad_s": _retry_value("airspeed_bandwidth_rad_s", design["airspeed_bandwidth_rad_s"])}
+                    if s.name == "airspeed" else {"design.altitude_separation": _retry_value("altitude_separation", design["altitude_separation"])},
+                ))
+    return out
+
+
+def _sets(sets, change: dict) -> str:
+    kept = [s for s in sets if s.partition("=")[0].strip() not in change]
+    return " ".join(shlex.quote(f"--set={s}") for s in kept + [f"{k}={v!r}" for k, v in change.items()])
+
+
+def _retry_command(model_name, out, altitude_m, aircraft_path, name, speeds_text, force) -> str:
+    words = ["harness", "aircraft", "new", model_name, "--out", str(out)]
+    if altitude_m != DEFAULT_ALTITUDE_M:
+        words += ["--altitude", f"{altitude_m:g}"]
+    for d in aircraft_path:
+        words += ["--aircraft-path", str(d)]
+    if name != model_name:
+        words += ["--name", name]
+    if speeds_text != DEFAULT_SPEEDS:
+        words += ["--speeds", speeds_text]
+    return shlex.join(words)
