@@ -16,10 +16,11 @@ import threading
 import time
 from pathlib import Path
 
+from harness.campaigns import baseline
 from harness.config.schema import ABSENT, ConfigError, Problem
 from harness.output.progress import campaign_progress, progress_printer
 from harness.output.text import printable
-from harness.sim.setup import MODES, WORLDS
+from harness.sim.setup import MODES
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_UNAVAILABLE = 0, 1, 2, 3
 
@@ -278,12 +279,6 @@ def cmd_sweep(args) -> int:
     return print_outcome(campaign, rows, ran, outputs)
 
 
-def cmd_baseline(args) -> int:
-    from harness.campaigns.baseline import baseline_command
-
-    return baseline_command(args)
-
-
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="harness", description="Validation harness for the Roelofsen-Martinoli-Gillet deconfliction law.")
     parser.add_argument("--version", action="version", version=f"harness {_version()}")
@@ -352,14 +347,7 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--out", default="runs", help="output directory (default runs/; the campaign goes in OUT/<name>/)")
     sweep.set_defaults(func=cmd_sweep)
 
-    base = sub.add_parser("baseline", help="record (update) or check the separation margins of every shipped scenario")
-    base.add_argument("action", choices=("update", "check"))
-    base.add_argument("--mode", action="append", choices=WORLDS, help="only this mode (repeatable; default both)")
-    base.add_argument("--scenario", action="append", metavar="NAME", help="only this shipped scenario (repeatable)")
-    base.add_argument("--set", action="append", metavar="KEY=VALUE", help="check: fly every scenario with this override, e.g. law.Ra_m=2")
-    base.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
-    base.add_argument("--check-step", action="store_true", help="check: also fly each at twice the rates and fail where a scenario recorded as converged no longer is")
-    base.set_defaults(func=cmd_baseline)
+    baseline.add_parser(sub)
 
     ref = sub.add_parser("reference", help="print a file reference (Markdown), generated from the schema")
     ref.add_argument("what", nargs="?", choices=("scenario", "sweep"), default="scenario", help="which file (default: scenario)")

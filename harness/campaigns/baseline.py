@@ -1,17 +1,20 @@
-"""Separation-margin baselines of the shipped scenarios, and the check against them.
+"""Separation-margin baselines of a scenario suite, and the check against them.
 
-``harness baseline update`` flies every shipped scenario (``scenarios/*.toml``)
-in the unicycle and 6-DOF worlds, each also at twice its rates (the step
-check, :mod:`harness.results.convergence`), and records per scenario and
-mode the run's status, minimum margin, intrusions, arrival, whether its own
-``[expect]`` holds and whether it is converged at its rates, in
-``tests/baselines/<scenario>.json``. ``harness baseline check`` flies them
-again (with any ``--set`` overrides, to try a change) and fails when:
+A suite (:mod:`harness.campaigns.suite`) is a folder of scenario files, by default the
+shipped ``scenarios/`` with its baselines in ``tests/baselines/``. ``harness baseline
+update`` flies every scenario in each world it is checked in, each also at twice its rates
+(the step check, :mod:`harness.results.convergence`), and records per scenario and mode
+the run's status, minimum margin, intrusions, arrival, whether its own ``[expect]`` holds
+and whether it is converged at its rates, in ``BASELINES/<scenario>.json`` (the worlds not
+flown this time keep their records). ``harness baseline check`` flies them again (with any
+``--set`` overrides, to try a change) and fails when:
 
-* an intrusion appears, an agent that arrived no longer does, or the
-  scenario's own ``[expect]`` stops holding; or
+* an intrusion appears, an agent that arrived no longer does, or the scenario's own
+  ``[expect]`` does not hold; or
 * a margin drops by more than ``TOLERANCE`` of the recorded margin; or
 * with ``--check-step``, a scenario recorded as converged no longer is.
+
+:func:`judge` is that verdict, for the command and for the pytest plugin alike.
 
 The same scenario gives the same numbers bit for bit on one machine; the
 tolerance covers other platforms' floating point (libm, BLAS), which moves
@@ -19,64 +22,70 @@ tolerance covers other platforms' floating point (libm, BLAS), which moves
 or the models moves them by more (halving Ra costs the head-on 9 %).
 """
 
-import json
+import shlex
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.campaigns.executors import run_one
+from harness.campaigns.suite import BASELINE_DIR, BASELINES_SUBDIR, SCENARIO_DIR, Case, default_baselines, record_command, scenario_files, suite_cases
 from harness.campaigns.sweep import RunSpec
+from harness.config.files import read_table
+from harness.config.scenario import WORLDS, load_scenario
 from harness.config.schema import ABSENT, ConfigError, Problem
 from harness.output.files import write_json_atomic
 from harness.output.tables import text_table
-from harness.sim.setup import WORLDS
 
-ROOT = Path(__file__).resolve().parents[2]
-SCENARIO_DIR = ROOT / "scenarios"
-BASELINE_DIR = ROOT / "tests" / "baselines"
 MODES = WORLDS  # both worlds; twin would fly each again
 TOLERANCE = 0.01  # relative drop of a margin that fails the check (see the module text)
 RECORDED = ("status", "error", "min_margin_m", "intrusions", "all_arrived", "expect_passed", "step")
+# What a completed run's record must hold for the check to read it (a hand-edited file may not).
+# (A fleet of one has no pair, so no margin: null.)
+RECORD_TYPES = {
+    "status": (str,), "min_margin_m": (int, float, type(None)), "intrusions": (int,), "all_arrived": (bool,), "expect_passed": (bool,),
+}
 
 
 def shipped_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
     """The scenarios the baselines guard; none found is bad input, never a pass."""
-    found = sorted(directory.glob("*.toml"))
-    if not found:
-        raise ConfigError(str(directory), [Problem("", ABSENT, (
-            "no scenario files (*.toml) here: the baselines guard the project's own scenarios/, "
-            "which an installation without -e does not carry; run from a checkout installed with pip install -e ."
-        ))])
-    return found
+    return scenario_files(directory)
 
 
-def _tasks(scenarios, modes, overrides, step: bool):
+def _cases(cases) -> list[Case]:
+    return list(cases) if cases is not None else suite_cases(SCENARIO_DIR)
+
+
+def _tasks(cases, overrides, step: bool):
     tasks = []
-    for path in scenarios:
-        for mode in modes:
-            spec = RunSpec(len(tasks), len(tasks), 0, (("scenario", path.stem), ("mode", mode)), tuple(overrides))
-            tasks.append((spec, (str(path), mode, tuple(overrides), step)))
+    for case in cases:
+        spec = RunSpec(len(tasks), len(tasks), 0, (("scenario", case.scenario), ("mode", case.mode)), tuple(overrides))
+        tasks.append((spec, (str(case.path), case.mode, tuple(overrides), step)))
     return tasks
 
 
-def validate(scenarios, modes, overrides) -> None:
-    """Every scenario and mode with the overrides, as a run would load it: bad input shows before any flight."""
-    from harness.config.scenario import load_scenario
+def validate(cases, overrides) -> None:
+    """Every case with the overrides, as a run would load it: bad input shows before any flight."""
     from harness.sim.setup import prepare_run
 
-    for path in scenarios:
-        scenario = load_scenario(path, overrides)
-        for mode in modes:
-            prepare_run(scenario, mode, str(path), overrides)
+    for case in cases:
+        prepare_run(load_scenario(case.path, overrides), case.mode, str(case.path), overrides)
 
 
-def fly_all(executor, scenarios=None, modes=MODES, overrides=(), progress=None, step: bool = False) -> dict:
-    """{scenario: {mode: measurement}} for the shipped scenarios."""
-    scenarios = scenarios or shipped_scenarios()
-    tasks = _tasks(scenarios, modes, overrides, step)
+def measure_one(base: str, mode: str, overrides: tuple[str, ...], step: bool = False) -> dict:
+    """One case flown (:func:`run_one`): what a baseline records, and the wall time, which it does not."""
+    started = time.monotonic()
+    row = run_one(base, mode, overrides, step)
+    return {k: row[k] for k in RECORDED if k in row} | {"wall_s": time.monotonic() - started}
+
+
+def fly_all(executor, cases=None, overrides=(), progress=None, step: bool = False) -> dict:
+    """{scenario: {mode: measurement}} for ``cases`` (default: the shipped scenarios in both worlds)."""
+    tasks = _tasks(_cases(cases), overrides, step)
     out: dict = {}
     done = failed = 0
-    for spec, row in executor.run(tasks):
+    for spec, row in executor.run(tasks, measure_one):
         values = dict(spec.values)
-        out.setdefault(values["scenario"], {})[values["mode"]] = {k: row.get(k) for k in RECORDED if k in row}
+        out.setdefault(values["scenario"], {})[values["mode"]] = row
         done += 1
         failed += row.get("status") != "completed"
         if progress:
@@ -84,18 +93,52 @@ def fly_all(executor, scenarios=None, modes=MODES, overrides=(), progress=None, 
     return out
 
 
-def write_baselines(measured: dict, directory: Path = BASELINE_DIR) -> list[Path]:
-    directory.mkdir(parents=True, exist_ok=True)
+def baseline_path(directory: Path, scenario: str) -> Path:
+    return Path(directory) / f"{scenario}.json"
+
+
+def write_baselines(measured: dict, directory: Path = BASELINE_DIR, kept: dict | None = None) -> list[Path]:
+    """One file per scenario: the worlds measured now, beside those in ``kept`` ({scenario: {mode:
+    record}}: recorded before and not flown now). Only what :data:`RECORDED` names is written."""
     written = []
     for name, modes in sorted(measured.items()):
-        path = directory / f"{name}.json"
-        write_json_atomic(path, {m: modes[m] for m in sorted(modes)})
+        records = dict((kept or {}).get(name, {})) | {m: {k: v[k] for k in RECORDED if k in v} for m, v in modes.items()}
+        path = baseline_path(directory, name)
+        write_json_atomic(path, {m: records[m] for m in sorted(records)})
         written.append(path)
     return written
 
 
-def read_baselines(directory: Path = BASELINE_DIR) -> dict:
-    return {p.stem: json.loads(p.read_text()) for p in sorted(directory.glob("*.json"))}
+def read_baseline(path: Path) -> dict | None:
+    """A scenario's recorded worlds, checked enough for :func:`judge` to read; None when there is no file."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    table = read_table(path, "baseline (.json)")
+    problems = []
+    for mode, record in table.items():
+        if mode not in MODES:
+            problems.append(Problem(mode, record, f"; a baseline holds the worlds {', '.join(MODES)}", unknown=True))
+            continue
+        if not isinstance(record, dict):
+            problems.append(Problem(mode, record, "a table (the record of one world)"))
+            continue
+        required = RECORD_TYPES if record.get("status") == "completed" else {"status": (str,)}
+        for key, types in required.items():
+            value = record.get(key, ABSENT)
+            if value is ABSENT or isinstance(value, bool) != (bool in types) or not isinstance(value, types):
+                expected = {str: "a string", bool: "true or false", int: "an integer" if len(types) == 1 else "a number or null"}[types[0]]
+                problems.append(Problem(f"{mode}.{key}", value, f"{expected} (re-record it with harness baseline update)"))
+    if problems:
+        raise ConfigError(str(path), problems)
+    return table
+
+
+def read_baselines(directory: Path = BASELINE_DIR, names=None) -> dict:
+    """{scenario: {mode: record}} of every baseline file in ``directory`` (or of the scenarios ``names``)."""
+    directory = Path(directory)
+    paths = sorted(directory.glob("*.json")) if names is None else [baseline_path(directory, n) for n in names]
+    return {p.stem: found for p in paths if (found := read_baseline(p)) is not None}
 
 
 @dataclass(frozen=True)
@@ -107,6 +150,9 @@ class Verdict:
     baseline_intrusions: int | None
     intrusions: int | None
     problem: str  # "" when it holds
+    wall_s: float | None = None  # the run's wall time (not a result: it is never recorded)
+    recorded: bool = True  # a baseline exists
+    run_error: bool = False  # the harness could not fly it (status "error"), as against a failed check
 
     @property
     def ok(self) -> bool:
@@ -119,21 +165,26 @@ class Verdict:
         return self.margin_m - self.baseline_margin_m
 
 
-def _problem(base, now, tolerance) -> str:
+def _problem(base, now, tolerance, record_hint: str) -> str:
     if base is None:
-        return "no baseline (run harness baseline update)"
+        return f"no baseline: record it with {record_hint}"
     if now is None:
         return "not flown (scenario missing?)"
+    if base["status"] != "completed":
+        return f"the baseline records a run that did not complete ({base['status']}): re-record it with {record_hint}"
     if now["status"] != "completed":
         return f"run {now['status']}: {now.get('error', '')}"
     if now["intrusions"] > base["intrusions"]:
         return f"intrusions {base['intrusions']} -> {now['intrusions']}"
     if base["all_arrived"] and not now["all_arrived"]:
         return "an agent no longer arrives"
-    if base.get("expect_passed") and now.get("expect_passed") is False:
-        return "its own [expect] no longer holds"
-    if now["min_margin_m"] < base["min_margin_m"] - tolerance * abs(base["min_margin_m"]):
-        drop = 100 * (base["min_margin_m"] - now["min_margin_m"]) / abs(base["min_margin_m"])
+    if now.get("expect_passed") is False:
+        return "its own [expect] no longer holds" if base.get("expect_passed") else "its own [expect] does not hold"
+    was, margin = base["min_margin_m"], now["min_margin_m"]
+    if (was is None) != (margin is None):
+        return f"margin {'-' if was is None else format(was, '.3f')} -> {'-' if margin is None else format(margin, '.3f')} m: the fleet changed"
+    if margin is not None and margin < was - tolerance * abs(was):
+        drop = 100 * (was - margin) / abs(was)
         return f"margin dropped by {drop:.1f} % (tolerance {100 * tolerance:g} %)"
     step_now, step_base = now.get("step"), base.get("step")
     if step_now is not None and step_base is not None and step_base.get("converged") and not step_now.get("converged"):
@@ -141,7 +192,21 @@ def _problem(base, now, tolerance) -> str:
     return ""
 
 
-def compare(baselines: dict, measured: dict, tolerance: float = TOLERANCE) -> list[Verdict]:
+def judge(scenario: str, mode: str, base: dict | None, now: dict | None, tolerance: float = TOLERANCE, record_hint: str | None = None) -> Verdict:
+    """One case's verdict: its run ``now`` against its recorded ``base`` (either may be None).
+    ``harness baseline check`` and the pytest plugin both judge here."""
+    hint = record_hint or record_command(SCENARIO_DIR, BASELINE_DIR, scenario, mode)
+    margin = lambda record: None if record is None else record.get("min_margin_m")  # noqa: E731
+    count = lambda record: None if record is None else record.get("intrusions")  # noqa: E731
+    return Verdict(
+        scenario, mode, margin(base), margin(now), count(base), count(now), _problem(base, now, tolerance, hint),
+        wall_s=None if now is None else now.get("wall_s"), recorded=base is not None,
+        run_error=now is not None and now.get("status") == "error",
+    )
+
+
+def compare(baselines: dict, measured: dict, tolerance: float = TOLERANCE, record_hint=None) -> list[Verdict]:
+    """Every (scenario, mode) in either; ``record_hint(scenario, mode)`` says how to record a missing baseline."""
     verdicts = []
     for name in sorted(set(baselines) | set(measured)):
         for mode in MODES:
@@ -149,10 +214,7 @@ def compare(baselines: dict, measured: dict, tolerance: float = TOLERANCE) -> li
             now = measured.get(name, {}).get(mode)
             if base is None and now is None:
                 continue
-            verdicts.append(Verdict(
-                name, mode, None if base is None else base["min_margin_m"], None if now is None else now["min_margin_m"],
-                None if base is None else base["intrusions"], None if now is None else now["intrusions"], _problem(base, now, tolerance),
-            ))
+            verdicts.append(judge(name, mode, base, now, tolerance, record_hint(name, mode) if record_hint else None))
     return verdicts
 
 
@@ -174,33 +236,99 @@ def diff_table(verdicts: list[Verdict], baselines: dict) -> str:
     return "\n".join(text_table(header, rows))
 
 
+def failure_text(verdict: Verdict, baselines: dict, path: Path, overrides=()) -> str:
+    """What a failed case reports (the plugin's failure, a JUnit failure): its verdict, its diff row, and how to fly it."""
+    text = f"{verdict.scenario} {verdict.mode}: {verdict.problem}\n" + diff_table([verdict], baselines)
+    if verdict.recorded and not verdict.ok:
+        fly = ["harness", "run", str(path), "--mode", verdict.mode, "--no-record", *(w for o in overrides for w in ("--set", o))]
+        text += f"\nfly it: {shlex.join(fly)}"
+    return text
+
+
+def check_case(case: Case, scenario_dir: Path, baseline_dir: Path, overrides=()) -> tuple[Verdict, str]:
+    """One case flown in this process and judged as ``harness baseline check`` judges it (the pytest
+    plugin's test): its verdict and, when it fails, what it reports."""
+    recorded = read_baseline(baseline_path(baseline_dir, case.scenario)) or {}
+    now = measure_one(str(case.path), case.mode, tuple(overrides))
+    hint = record_command(scenario_dir, baseline_dir, case.scenario, case.mode)
+    verdict = judge(case.scenario, case.mode, recorded.get(case.mode), now, record_hint=hint)
+    return verdict, "" if verdict.ok else failure_text(verdict, {case.scenario: recorded}, case.path, overrides)
+
+
+# -- the command ------------------------------------------------------------
+
+def add_parser(sub) -> None:
+    """``harness baseline {update,check}``."""
+    import os
+
+    base = sub.add_parser("baseline", help="record (update) or check the separation margins of a scenario suite (default: the shipped scenarios)")
+    base.add_argument("action", choices=("update", "check"))
+    base.add_argument("--scenarios", metavar="DIR", help="the suite: the *.toml files directly in DIR (default: the project's scenarios/)")
+    base.add_argument(
+        "--baselines", metavar="DIR",
+        help="where the suite's baselines are read and written, one JSON per scenario (default: the project's tests/baselines/ "
+        f"for its scenarios/, DIR/{BASELINES_SUBDIR}/ for any other --scenarios DIR)",
+    )
+    base.add_argument("--mode", action="append", choices=MODES, help="only this mode (repeatable; default: each scenario's expect.modes, or both)")
+    base.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario, by file stem (repeatable)")
+    base.add_argument("--set", action="append", metavar="KEY=VALUE", help="check: fly every scenario with this override, e.g. law.Ra_m=2")
+    base.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
+    base.add_argument("--check-step", action="store_true", help="check: also fly each at twice the rates and fail where a scenario recorded as converged no longer is")
+    base.add_argument("--junit", metavar="FILE", help="check: also write the verdicts as JUnit XML (one test case per scenario and mode) to FILE")
+    base.set_defaults(func=baseline_command)
+
+
 def baseline_command(args) -> int:
     from harness.campaigns.executors import LocalExecutor
     from harness.output.progress import campaign_progress
+    from harness.output.text import printable
 
-    scenarios = shipped_scenarios()
-    if args.scenario:
-        known = {p.stem: p for p in scenarios}
-        unknown = [n for n in args.scenario if n not in known]
-        if unknown:
-            raise ConfigError("--scenario", [Problem("", n, f"one of {', '.join(known)}") for n in unknown])
-        scenarios = [known[n] for n in args.scenario]
-    modes = args.mode or list(MODES)
+    scenario_dir = Path(args.scenarios) if args.scenarios else SCENARIO_DIR
+    baseline_dir = Path(args.baselines) if args.baselines else default_baselines(scenario_dir)
     overrides = tuple(args.set or ())
-    if args.action == "update" and overrides:
-        raise ConfigError("--set", [Problem("", " ".join(overrides), "no overrides for update: a baseline records the shipped scenarios as they are")])
-    validate(scenarios, modes, overrides)
+    update = args.action == "update"
+    if update and overrides:
+        raise ConfigError("--set", [Problem("", " ".join(overrides), "no overrides for update: a baseline records the scenarios as they are")])
+    if update and args.junit:
+        raise ConfigError("--junit", [Problem("", args.junit, "only with check: update records, it judges nothing")])
+    if args.junit and Path(args.junit).is_dir():
+        raise ConfigError("--junit", [Problem("", args.junit, "a file to write, not a folder")])
+    cases = suite_cases(scenario_dir, args.mode, args.scenario)
+    validate(cases, overrides)
+    names = sorted({c.scenario for c in cases})
+    recorded = read_baselines(baseline_dir, names)  # a damaged file is bad input, before anything flies
     executor = LocalExecutor(args.workers)
-    step = args.action == "update" or args.check_step
-    measured = fly_all(executor, scenarios, modes, overrides, progress=campaign_progress(f"baseline {args.action}"), step=step)
-    if args.action == "update":
-        for path in write_baselines(measured):
-            print(f"wrote {path}")
-        return 0
-    names = {p.stem for p in scenarios}
-    baselines = {name: {m: v for m, v in modes_.items() if m in modes} for name, modes_ in read_baselines().items() if name in names}
-    verdicts = compare(baselines, measured)
-    print(diff_table(verdicts, baselines))
+    measured = fly_all(executor, cases, overrides, progress=campaign_progress(f"baseline {args.action}"), step=update or args.check_step)
+    if update:
+        return _record(cases, measured, recorded, baseline_dir, printable)
+    wanted = {(c.scenario, c.mode) for c in cases}
+    baselines = {n: {m: r for m, r in modes.items() if (n, m) in wanted} for n, modes in recorded.items()}
+    verdicts = compare(baselines, measured, record_hint=lambda n, m: record_command(scenario_dir, baseline_dir, n, m))
+    print("\n".join(printable(line) for line in diff_table(verdicts, baselines).split("\n")))
     failed = [v for v in verdicts if not v.ok]
+    if args.junit:
+        from harness.campaigns.junit import write_verdicts
+
+        paths = {c.scenario: c.path for c in cases}
+        write_verdicts(Path(args.junit), scenario_dir, verdicts, baselines, paths, overrides)
+        print(f"wrote {printable(args.junit)}")
     print(f"baseline check: {len(verdicts) - len(failed)} of {len(verdicts)} hold" + (f"; {len(failed)} FAIL" if failed else ""))
     return 0 if not failed else 1
+
+
+def _record(cases, measured, recorded, baseline_dir: Path, printable) -> int:
+    """Write the baselines of the runs that completed; say which did not (exit 1), and where a
+    scenario's own [expect] does not hold (the check will fail until it does)."""
+    complete = {n: {m: r for m, r in modes.items() if r.get("status") == "completed"} for n, modes in measured.items()}
+    for name, modes in sorted(measured.items()):
+        for mode, r in sorted(modes.items()):
+            if r.get("status") != "completed":
+                print(printable(f"{name} {mode}: run {r.get('status')}: {r.get('error', '')}; its baseline is not written"))
+            elif r.get("expect_passed") is False:
+                print(printable(f"{name} {mode}: recorded, but its own [expect] does not hold: the check fails until it does"))
+    # worlds recorded before and not flown now stay, while the scenario is still checked in them
+    declared = {c.scenario: load_scenario(c.path).expect.modes or MODES for c in cases}
+    kept = {n: {m: r for m, r in recorded.get(n, {}).items() if m in declared[n] and m not in complete[n]} for n in complete}
+    for path in write_baselines({n: m for n, m in complete.items() if m}, baseline_dir, kept):
+        print(f"wrote {printable(path)}")
+    return 0 if all(complete[n].keys() == measured[n].keys() for n in measured) else 1

@@ -70,11 +70,13 @@ class LocalExecutor:
             raise ConfigError("--workers", [Problem("", workers, "a number of processes >= 1")])
         self.workers = workers
 
-    def run(self, tasks):
-        """Yield ``(spec, row)`` as runs finish; ``tasks`` is an iterable of (spec, args)."""
+    def run(self, tasks, fn=None):
+        """Yield ``(spec, row)`` as runs finish; ``tasks`` is an iterable of (spec, args) for
+        ``fn`` (default :func:`run_one`; another must be a module-level function, which a worker imports)."""
+        fn = fn or run_one
         if self.workers == 1:
             for spec, args in tasks:
-                yield spec, run_one(*args)
+                yield spec, fn(*args)
             return
         import concurrent.futures
         import multiprocessing
@@ -87,7 +89,7 @@ class LocalExecutor:
         try:
             while True:
                 for spec, args in tasks:
-                    pending[pool.submit(run_one, *args)] = spec
+                    pending[pool.submit(fn, *args)] = spec
                     if len(pending) >= IN_FLIGHT_PER_WORKER * self.workers:
                         break
                 if not pending:
@@ -165,11 +167,12 @@ class DaskExecutor:
             raise ConfigError("--scheduler", [Problem("", address, f"a Dask scheduler (something listens there, but it did not answer as one: {detail})")])
         self.client = outcome["client"]
 
-    def run(self, tasks):
+    def run(self, tasks, fn=None):
         from distributed import as_completed
 
+        fn = fn or run_one
         tag = uuid.uuid4().hex[:8]  # task keys unique to this campaign pass on a shared cluster
-        futures = {self.client.submit(run_one, *args, pure=False, key=f"run-{spec.index}-{tag}"): spec for spec, args in tasks}
+        futures = {self.client.submit(fn, *args, pure=False, key=f"run-{spec.index}-{tag}"): spec for spec, args in tasks}
         try:
             for future in as_completed(futures):
                 try:

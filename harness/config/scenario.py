@@ -25,6 +25,7 @@ ID_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.]*"
 ID_DOC = "letters, digits, _ . (no -, which joins pair names)"
 DEFAULT_AIRCRAFT = "aerosonde"
 MODES = ("unicycle", "6dof", "twin")  # unicycle: as written; 6dof: mapped onto aircraft; twin: both
+WORLDS = ("unicycle", "6dof")  # what a mode flies: twin flies both
 # Bounds that keep every figure finite: 1000 km, 10 km/s, a day.
 FAR_M = 1e6
 FAST_MPS = 1e4
@@ -143,6 +144,17 @@ class Expect(Criteria):
     sixdof: Criteria | None = setting(
         None, doc="criteria for the aircraft (`6dof`, and the aircraft of `twin`): each key given here replaces the one above"
     )
+    modes: tuple[str, ...] | None = setting(
+        None, min_items=1,
+        doc='the worlds `harness baseline` and the pytest plugin check this scenario in, of "unicycle", "6dof"; absent: both',
+    )
+
+    def cross_checks(self):
+        for n, mode in enumerate(self.modes or ()):
+            if mode not in WORLDS:
+                yield f"modes[{n}]", mode, "one of " + ", ".join(f'"{w}"' for w in WORLDS)
+            elif mode in self.modes[:n]:
+                yield f"modes[{n}]", mode, "a world not already listed"
 
     def for_world(self, world: str) -> Criteria:
         """The criteria a world's run is judged by."""

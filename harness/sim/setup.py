@@ -18,10 +18,8 @@ from controllers.navigation import NavigationGains
 from controllers.sensing import SensorErrors, SensorParams
 from harness.config.profiles import Profile, load_profile
 from harness.config.scaling import Scaling, cruise_altitude_m, physical_scenario, scaling_of
-from harness.config.scenario import MODES, Scenario
+from harness.config.scenario import MODES, WORLDS, Scenario
 from harness.config.schema import ConfigError, Problem
-
-WORLDS = ("unicycle", "6dof")  # what a mode flies: twin flies both
 
 
 @dataclass(frozen=True)
