@@ -130,8 +130,10 @@ def cmd_check(args) -> int:
 
 
 def cmd_reference(args) -> int:
-    from harness.config.reference import scenario_reference, sweep_reference
+    from harness.config.reference import law_command, scenario_reference, sweep_reference
 
+    if args.law is not None or args.what == "laws":
+        return law_command(args.law or "")
     print(scenario_reference() if args.what == "scenario" else sweep_reference())
     return EXIT_OK
 
@@ -362,7 +364,8 @@ def make_parser() -> argparse.ArgumentParser:
     base.set_defaults(func=cmd_baseline)
 
     ref = sub.add_parser("reference", help="print a file reference (Markdown), generated from the schema")
-    ref.add_argument("what", nargs="?", choices=("scenario", "sweep"), default="scenario", help="which file (default: scenario)")
+    ref.add_argument("what", nargs="?", choices=("scenario", "sweep", "laws"), default="scenario", help="which file (default: scenario), or the installed laws")
+    ref.add_argument("--law", nargs="?", const="", metavar="NAME", help="one law's own [law] keys (NAME: installed, or package.module:function); without NAME, the installed laws")
     ref.set_defaults(func=cmd_reference)
     return parser
 

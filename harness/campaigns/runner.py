@@ -11,6 +11,8 @@ from pathlib import Path
 
 from harness.campaigns.stats import flown_column
 from harness.campaigns.sweep import Campaign, RunSpec
+from harness.config.laws import DEFAULT_LAW
+from harness.config.overrides import split_override
 from harness.config.scaling import Scaling, physical_value
 from harness.output.files import PARTIAL, write_json_atomic
 from harness.results.records import from_json
@@ -62,8 +64,17 @@ def _row(campaign: Campaign, spec: RunSpec, result: dict) -> dict:
     if scaling is not None and scaling["units"] == "paper":
         # where the aircraft flew the key in other units, the value as flown beside it
         flown = from_json(Scaling, scaling)
-        doc |= {flown_column(k): physical_value(k, v, flown) for k, v in spec.values}
+        kind = _law_kind(campaign, spec)
+        doc |= {flown_column(k): physical_value(k, v, flown, kind) for k, v in spec.values}
     doc |= result
     doc["command"] = campaign.command(spec)
     doc["key"] = campaign.run_key(spec)
     return doc
+
+
+def _law_kind(campaign: Campaign, spec: RunSpec) -> str:
+    """The law a run flew (its own keys scale as it declares them): the last override of
+    ``law.kind``, else the base file's."""
+    kinds = [split_override(o)[1] for o in spec.overrides if o.partition("=")[0].strip() == "law.kind"]
+    base = campaign.base_table.get("law", {})
+    return str(kinds[-1]) if kinds else str(base.get("kind", DEFAULT_LAW) if isinstance(base, dict) else DEFAULT_LAW)

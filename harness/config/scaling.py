@@ -21,7 +21,8 @@ import dataclasses
 from dataclasses import dataclass, fields, is_dataclass
 
 from harness.config.profiles import load_profile
-from harness.config.scenario import FAR_M, Scenario
+from harness.config.laws import DEFAULT_LAW, LawNotFound, resolve_law
+from harness.config.scenario import FAR_M, SHARED_LAW_KEYS, Scenario
 from harness.config.schema import Problem, scale_of, setting_of
 from harness.config.overrides import KeyPathError, parse_key_path
 
@@ -113,9 +114,10 @@ def physical_scenario(scenario: Scenario, problems: list[Problem], scaling: Scal
     )
 
 
-def physical_value(key: str, value, scaling: Scaling):
+def physical_value(key: str, value, scaling: Scaling, law_kind: str = DEFAULT_LAW):
     """What a scenario key's value becomes for the aircraft, or None when it does not scale
-    or scales differently per aircraft (a speed in a mixed fleet)."""
+    or scales differently per aircraft (a speed in a mixed fleet). A law's own key
+    (``law.Ra_m``) scales as law ``law_kind`` declares it."""
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         return None
     try:
@@ -128,6 +130,11 @@ def physical_value(key: str, value, scaling: Scaling):
         from harness.config.encounters import Encounter
 
         kind = scale_of(Encounter, path[1:])
+    elif path[0] == "law" and len(path) == 2 and path[1] not in SHARED_LAW_KEYS:
+        try:
+            kind = scale_of(resolve_law(law_kind).params, path[1:])
+        except LawNotFound:
+            return None
     else:
         kind = scale_of(Scenario, path)
     if kind is None:

@@ -7,6 +7,7 @@ once, for the run.
 """
 
 import copy
+import difflib
 import math
 from dataclasses import dataclass, fields, replace
 
@@ -16,6 +17,10 @@ from harness.config.encounters import Encounter, generate_agents
 from harness.config.files import is_json, read_table
 from harness.config.overrides import apply_overrides
 from harness.config.profiles import available_profiles
+from controllers.deconfliction import Roelofsen2015
+from controllers.lawkit import NoParameters
+from controllers.sensing import SensorParams
+from harness.config.laws import DEFAULT_LAW, LawNotFound, resolve_law
 from harness.config.schema import ABSENT, INT64, ConfigError, Problem, build, setting
 
 NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]*"
@@ -54,21 +59,30 @@ class Sensing:
     latency_s: float = setting(0.0, ge=0, le=60, unit="s", scale="time", doc="age of the measurements the law acts on, rounded to whole sensor periods")
 
 
-LAW_KINDS = ("roelofsen2015", "navigation_only")
-
-
 @dataclass(frozen=True, kw_only=True)
 class Law:
+    """The ``[law]`` table: the law's kind, the keys every law shares (navigation), and the law's own."""
+
     kind: str = setting(
-        "roelofsen2015",
-        choices=LAW_KINDS,
-        doc="`roelofsen2015`: Eq. 7-8; `navigation_only`: Eq. 5-6, the no-avoidance reference",
+        DEFAULT_LAW,
+        doc="the law flown (`harness reference laws`); shipped: `roelofsen2015` (Eq. 7-8) and `navigation_only` "
+        "(Eq. 5-6, the no-avoidance reference)",
     )
     K_per_s: float = setting(0.6, gt=0, le=1000, unit="1/s", scale="rate", doc="heading gain K (Eq. 5, 7)")
     Kp: float = setting(20.0, ge=0, le=1e6, doc="cross-track weight Kp of the navigation function (Eq. 2)")
     Rp_m: float = setting(1.0, gt=0, le=FAR_M, unit="m", scale="length", doc="radius Rp inside which the cross-track term fades out (Eq. 2)")
-    Ra_m: float = setting(4.0, ge=0, le=FAR_M, unit="m", scale="length", doc="avoidance-only range Ra (Eq. 10); must be < `sensing.Rs_m`")
+    # The chosen law's own parameters (its declared dataclass), written in the same table.
+    params: object = setting(Roelofsen2015(), rest=True, doc="see `harness reference --law KIND`")
     waypoint_accept_m: float = setting(1.0, gt=0, le=FAR_M, unit="m", scale="length", doc="waypoint acceptance radius (see *Waypoint acceptance*)")
+
+    def __getattr__(self, name):
+        # law.Ra_m and the like: the law's own parameters read as the table's keys
+        if name != "params" and "params" in self.__dict__ and hasattr(self.params, name):
+            return getattr(self.params, name)
+        raise AttributeError(f"{type(self).__name__} of kind {self.__dict__.get('kind')!r} has no key {name!r}")
+
+
+SHARED_LAW_KEYS = tuple(f.name for f in fields(Law) if f.name != "params")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -209,8 +223,10 @@ class Scenario:
                 yield "simulation.duration_s", sim.duration_s, (
                     f"a whole number (>= 1) of law periods of {1 / sensing.rate_hz:g} s (sensing.rate_hz = {sensing.rate_hz}) (s)"
                 )
-        if self.law.Ra_m >= sensing.Rs_m:
-            yield "law.Ra_m", self.law.Ra_m, f"a number < sensing.Rs_m ({sensing.Rs_m:g}) (m)"
+        # the law's own constraints against the sensor footprint (roelofsen2015: Ra < Rs)
+        footprint = SensorParams(Rs_m=sensing.Rs_m, alpha_s_rad=math.radians(sensing.alpha_s_deg))
+        for name, value, expected in getattr(self.law.params, "checks", lambda sensor: ())(footprint):
+            yield f"law.{name}", value, expected
         seen = set()
         for k, agent in enumerate(self.agents):
             if agent.id in seen:
@@ -304,6 +320,40 @@ def _parse_agents(raw: dict, problems: list[Problem]):
     return tuple(parsed)
 
 
+def _parse_law(table, problems: list[Problem]) -> Law | None:
+    """The ``[law]`` table: its kind names the law, whose declaration says which other keys it takes."""
+    if not isinstance(table, dict):
+        problems.append(Problem("law", table, "a table"))
+        return None
+    shared = {k: v for k, v in table.items() if k in SHARED_LAW_KEYS}
+    own = {k: v for k, v in table.items() if k not in SHARED_LAW_KEYS}
+    kind = table.get("kind", DEFAULT_LAW)
+    params = None
+    if isinstance(kind, str):
+        try:
+            resolved = resolve_law(kind)
+        except LawNotFound as exc:
+            problems.append(Problem("law.kind", kind, exc.expected))
+        else:
+            declared = [f.name for f in fields(resolved.params)]
+            allowed = list(SHARED_LAW_KEYS) + declared
+            if clash := [k for k in declared if k in SHARED_LAW_KEYS]:
+                problems.append(Problem("law.kind", kind, f"a law whose own parameters do not redeclare the keys every law shares ({kind} declares {', '.join(clash)})"))
+                return None
+            for name in own:
+                if name not in declared:
+                    close = difflib.get_close_matches(name, allowed, n=1, cutoff=0.5)
+                    hint = f' (did you mean "{close[0]}"?)' if close else ""
+                    problems.append(Problem(
+                        f"law.{name}", own[name],
+                        f"{hint}; allowed keys: {', '.join(SHARED_LAW_KEYS)} and {kind}'s own: {', '.join(declared) or 'none'}",
+                        unknown=True,
+                    ))
+            params = build(resolved.params, {k: v for k, v in own.items() if k in declared}, "law", problems)
+    law = build(Law, shared, "law", problems, provided={"params": params})
+    return law if params is not None else None
+
+
 def parse_scenario(raw: dict, problems: list[Problem]) -> Scenario | None:
     raw = dict(raw)
     before = len(problems)
@@ -313,11 +363,12 @@ def parse_scenario(raw: dict, problems: list[Problem]) -> Scenario | None:
         problems.append(Problem("agents", ABSENT, "one or more [[agents]] tables"))
     elif any(a is None for a in agents):
         agents = None
-    # The agents merge [agent_defaults], so they are parsed above; the
-    # generic builder checks every other table (and still reports its problems
-    # when the agents had some).
-    scenario = build(Scenario, raw, "", problems, provided={"agents": agents or ()}, also_allowed=("agent_defaults",))
-    if agents is None or len(problems) > before:
+    law = _parse_law(raw.pop("law", {}), problems)
+    # The agents merge [agent_defaults] and the law's keys depend on its kind, so both are
+    # parsed above; the generic builder checks every other table (and still reports its
+    # problems when those had some).
+    scenario = build(Scenario, raw, "", problems, provided={"agents": agents or (), "law": law or Law(params=NoParameters())}, also_allowed=("agent_defaults",))
+    if agents is None or law is None or len(problems) > before:
         return None
     return scenario
 

@@ -17,34 +17,19 @@ import types
 import typing
 from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 
+# One metadata format for scenario settings and law parameters (a law declares its own
+# with controllers.lawkit.parameter, without importing the harness).
+from controllers.lawkit import METADATA_KEY, SCALES, Setting
+
 INT64 = 2**63  # integers are held in 64 bits by numpy and JSON readers alike
-SCALES = ("length", "speed", "time", "rate")  # how a value maps from the paper's units (see harness.config.scaling)
 
 # A TOML scalar: what a design point may set a key to.
 Scalar = typing.Union[bool, int, float, str]
 
 
-@dataclass(frozen=True)
-class Setting:
-    unit: str = ""
-    doc: str = ""
-    ge: float | None = None
-    gt: float | None = None
-    le: float | None = None
-    lt: float | None = None
-    choices: tuple[str, ...] | None = None
-    pattern: str | None = None
-    pattern_doc: str = ""  # the pattern in words, for messages
-    max_length: int | None = None
-    min_items: int = 0
-    max_items: int | None = None
-    scale: str | None = None  # one of SCALES: multiplied by that scale in 6-DOF paper units
-    rest: bool = False  # a dict field that takes every key the table does not declare
-
-
 def setting(default=MISSING, **constraints):
     """Declare a field: ``setting(0.6, gt=0, unit="1/s", doc="...")``; no default = required."""
-    meta = {"setting": Setting(**constraints)}
+    meta = {METADATA_KEY: Setting(**constraints)}
     if default is MISSING:
         return field(metadata=meta)
     if is_dataclass(default) or isinstance(default, dict):
@@ -53,7 +38,7 @@ def setting(default=MISSING, **constraints):
 
 
 def setting_of(f) -> Setting:
-    return f.metadata.get("setting", Setting())
+    return f.metadata.get(METADATA_KEY, Setting())
 
 
 @dataclass(frozen=True)
@@ -256,7 +241,7 @@ def build(cls, table: dict, prefix: str, problems: list[Problem], key_of=None, p
     provided = provided or {}
     hints = typing.get_type_hints(cls)
     declared = [f for f in fields(cls) if f.init]
-    rest = next((f for f in declared if setting_of(f).rest), None)
+    rest = next((f for f in declared if setting_of(f).rest and f.name not in provided), None)
     known = {f.name: f for f in declared if f.name not in provided and f is not rest}
     allowed = [f.name for f in declared if f is not rest] + list(also_allowed)
     count = len(problems)
@@ -301,8 +286,8 @@ def to_table(instance) -> dict:
         value = getattr(instance, f.name)
         if value is None:
             continue
-        if setting_of(f).rest:
-            out.update({k: _plain(v) for k, v in value.items()})
+        if setting_of(f).rest:  # a table's undeclared keys (a dict), or a law's own parameters (a dataclass)
+            out.update(to_table(value) if is_dataclass(value) else {k: _plain(v) for k, v in value.items()})
             continue
         out[f.name] = _plain(value)
     return out

@@ -29,6 +29,7 @@ from pathlib import Path
 import rerun as rr
 import rerun.blueprint as rrb
 
+from harness.config.schema import to_table
 from harness.output.files import PARTIAL, signals_held, unique_name
 from harness.recording.geometry import sim_time
 
@@ -103,10 +104,10 @@ class Recording:
         )
         self.stream.send_property(
             "law",
-            rr.AnyValues(
-                K_per_s=s.law.K_per_s, Kp=s.law.Kp, Rp_m=s.law.Rp_m, Ra_m=s.law.Ra_m, Rs_m=s.sensing.Rs_m,
-                alpha_s_deg=s.sensing.alpha_s_deg, sensing_rate_hz=s.sensing.rate_hz,
-            ),
+            rr.AnyValues(**{  # the law's own parameters (roelofsen2015: Ra_m) beside the shared ones
+                "K_per_s": s.law.K_per_s, "Kp": s.law.Kp, "Rp_m": s.law.Rp_m, **to_table(s.law.params), "Rs_m": s.sensing.Rs_m,
+                "alpha_s_deg": s.sensing.alpha_s_deg, "sensing_rate_hz": s.sensing.rate_hz,
+            }),
         )
         headline = {
             "min_separation_m": summary.min_separation_m, "min_margin_m": summary.min_margin_m,

@@ -34,7 +34,9 @@ class WorldRecorder:
         self.altitude_m = setup.altitude_m
         self.limit_name = "turn-rate limit" if setup.mode == "unicycle" else "turn-rate or bank limit"
         flown = setup.flown
-        self.Rs_m, self.Ra_m = flown.sensing.Rs_m, flown.law.Ra_m
+        ra = setup.avoid_only_range_m
+        # a law without an avoidance-only range shows no pair in that state
+        self.Rs_m, self.Ra_m = flown.sensing.Rs_m, -math.inf if ra is None else ra
         self.every_ticks = recording.record_every_ticks
         self.tick_rate_hz = setup.rates.tick_hz
         self.trail_s = TRAIL_FRACTION * flown.simulation.duration_s

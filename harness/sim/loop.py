@@ -24,7 +24,7 @@ from aircraft.jsbsim_fleet import SetupError
 from harness.results.summary import Failure
 from harness.sim.agents import AgentMonitor
 from harness.sim.approach import ApproachLog
-from harness.sim.guidance import Command, Guidance
+from harness.sim.guidance import Command, Guidance, LawFailure
 from harness.sim.neighbours import NeighbourFinder
 from harness.sim.separation import SeparationMonitor
 from harness.sim.setup import WORLDS, RunSetup
@@ -139,7 +139,7 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz)
         return WorldRun(kind, setup, separation, agents, None, failure, 0, "failure", history if trace else None)
     approach = ApproachLog(a.n, world.limit_name, a.v_min_mps)
-    separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz, approach_m=setup.flown.law.Ra_m, approach_log=approach)
+    separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz, approach_m=setup.approach_m, approach_log=approach)
     world_metrics = world.monitor(setup)
     guidance = Guidance(setup)
     finder = NeighbourFinder(a.n)
@@ -186,7 +186,13 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
                     recorder.sample(tick, obs, active, command)
                 break
             pairs = finder.pairs(obs.position_m, active, pair_range_m)
-        command = guidance.command(obs.position_m, obs.theta_rad, pairs, tick // step_ticks)
+        try:
+            command = guidance.command(obs.position_m, obs.theta_rad, pairs, tick // step_ticks, active)
+        except LawFailure as exc:
+            failure = Failure(a.ids[exc.agent], rates.time_s(tick), exc.cause)
+            recorder.failed(tick, failure)
+            ended_by = "failure"
+            break
         agents.observe_law(active, command)
         history.add(tick, obs, command, active)
         world.command(command.u_rad_s, command.v_mps)

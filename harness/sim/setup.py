@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.deconfliction import AvoidanceParams, DeconflictionParams
 from controllers.envelope import lateral_accel_max_mps2
 from controllers.navigation import NavigationGains
 from controllers.sensing import SensorErrors, SensorParams
+from harness.config.laws import ResolvedLaw, resolve_law
 from harness.config.profiles import Profile, load_profile
 from harness.config.scaling import Scaling, cruise_altitude_m, physical_scenario, scaling_of
 from harness.config.scenario import MODES, Scenario
@@ -115,6 +115,18 @@ def agent_arrays(scenario: Scenario) -> AgentArrays:
 
 
 @dataclass(frozen=True, eq=False)
+class LawSetup:
+    """The law a run flies: its function (resolved from the kind), its own parameters as
+    flown, and what the harness gives every law (navigation gains, sensor footprint)."""
+
+    kind: str
+    resolved: ResolvedLaw
+    params: object  # the law's declared parameters dataclass (in 6-DOF, scaled like every other key)
+    navigation: NavigationGains
+    sensor: SensorParams
+
+
+@dataclass(frozen=True, eq=False)
 class RunSetup:
     """One run: the scenario as given and as flown, and all that follows from it."""
 
@@ -126,7 +138,7 @@ class RunSetup:
     scaling: Scaling | None  # 6-DOF and twin
     agents: AgentArrays
     rates: Rates
-    law: DeconflictionParams
+    law: LawSetup
     sensor_errors: SensorErrors
     latency_steps: int  # the law acts on measurements this many sensor samples old
     altitude_m: float  # the aircraft's one altitude; 0 in a unicycle run
@@ -142,13 +154,30 @@ class RunSetup:
     def law_kind(self) -> str:
         return self.flown.law.kind
 
+    @property
+    def avoid_only_range_m(self) -> float | None:
+        """The law's ``Ra_m`` when it declares one (the paper's avoidance-only range): an
+        intrusion's approach is diagnosed from there, and recordings show pairs within it
+        as "avoid only". None for a law without one."""
+        ra = getattr(self.flown.law.params, "Ra_m", None)
+        return None if ra is None else float(ra)
 
-def law_params(scenario: Scenario, agents: AgentArrays) -> DeconflictionParams:
+    @property
+    def approach_m(self) -> float:
+        """The surface distance from which an intrusion's approach is diagnosed: Ra, or the
+        sensing range Rs for a law that declares no Ra (the whole sensed approach)."""
+        ra = self.avoid_only_range_m
+        return self.flown.sensing.Rs_m if ra is None else ra
+
+
+def law_setup(scenario: Scenario) -> LawSetup:
     law, sensing = scenario.law, scenario.sensing
-    return DeconflictionParams(
+    return LawSetup(
+        kind=law.kind,
+        resolved=resolve_law(law.kind),
+        params=law.params,
         navigation=NavigationGains(K_per_s=law.K_per_s, Kp=law.Kp, Rp_m=law.Rp_m),
         sensor=SensorParams(Rs_m=sensing.Rs_m, alpha_s_rad=math.radians(sensing.alpha_s_deg)),
-        avoidance=AvoidanceParams(Ra_m=law.Ra_m, v_min_mps=agents.v_min_mps, v_max_mps=agents.v_max_mps),
     )
 
 
@@ -198,7 +227,7 @@ def prepare_run(scenario: Scenario, mode: str = "unicycle", source: str = "", ov
         scaling=scaling,
         agents=agents,
         rates=rates,
-        law=law_params(flown, agents),
+        law=law_setup(flown),
         sensor_errors=errors,
         latency_steps=round(sensing.latency_s * sensing.rate_hz),
         altitude_m=cruise_altitude_m(flown) if aircraft else 0.0,

@@ -1,0 +1,143 @@
+"""What a deconfliction law declares and what it is given (numpy only; no harness import).
+
+A law is a pure function over all agents, decorated with :func:`law`, whose
+parameters are a frozen dataclass declared with :func:`parameter`::
+
+    @dataclass(frozen=True)
+    class Params:
+        slow_mps: float = parameter(0.1, ge=0, le=100, unit="m/s", scale="speed", doc="how much slower")
+
+    @law(Params)
+    def always_slow(inputs: LawInputs, params: Params):
+        u = inputs.K_per_s * wrap_angle(inputs.theta_t_rad - inputs.theta_rad)
+        v = np.maximum(inputs.v_min_mps, inputs.v_max_mps - params.slow_mps)
+        return u, v, np.zeros_like(u)
+
+It returns ``(u_rad_s, v_mps, w_max)``, each one value per agent. A law that
+keeps state between law steps (an intruder's last position, to estimate its
+velocity) declares ``initial_state``; it is then called as
+``function(inputs, params, state)`` and returns ``(u, v, w_max, state)``.
+
+The metadata :func:`parameter` attaches is the one the scenario schema reads
+(:class:`Setting`), so a law's keys are validated, documented and scaled like
+every other scenario key.
+"""
+
+import inspect
+from dataclasses import MISSING, dataclass, field, fields, is_dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from controllers.sensing import Perception, SensorParams
+
+SCALES = ("length", "speed", "time", "rate")  # how a value maps from the paper's units onto an aircraft's
+METADATA_KEY = "setting"
+
+
+@dataclass(frozen=True)
+class Setting:
+    """A declared setting: bounds, unit, how it scales from paper units, one line of doc."""
+
+    unit: str = ""
+    doc: str = ""
+    ge: float | None = None
+    gt: float | None = None
+    le: float | None = None
+    lt: float | None = None
+    choices: tuple[str, ...] | None = None
+    pattern: str | None = None
+    pattern_doc: str = ""  # the pattern in words, for messages
+    max_length: int | None = None
+    min_items: int = 0
+    max_items: int | None = None
+    scale: str | None = None  # one of SCALES: multiplied by that scale in 6-DOF paper units
+    rest: bool = False  # a field that takes every key the table does not declare
+
+    def __post_init__(self):
+        if self.scale is not None and self.scale not in SCALES:
+            raise ValueError(f"scale={self.scale!r}: expected one of {', '.join(SCALES)} or None")
+
+
+def parameter(default=MISSING, *, gt=None, ge=None, lt=None, le=None, unit="", scale=None, doc="", choices=None):
+    """Declare a law parameter: ``parameter(4.0, ge=0, unit="m", scale="length", doc="...")``.
+
+    No default makes the key required. ``scale`` says how the value maps from
+    the paper's units (lengths in collision radii, speeds in Vmax) onto an
+    aircraft: "length", "speed", "rate" (1/s) or "time"; None for
+    dimensionless values and angles."""
+    meta = {METADATA_KEY: Setting(unit=unit, doc=doc, ge=ge, gt=gt, le=le, lt=lt, scale=scale,
+                                  choices=None if choices is None else tuple(choices))}
+    return field(metadata=meta) if default is MISSING else field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class NoParameters:
+    """The parameters of a law that has none of its own."""
+
+
+@dataclass(frozen=True, eq=False)
+class LawInputs:
+    """What the harness gives a law at one law step; every array is one value per agent (N,).
+
+    Frozen and passed whole, so fields can be added without breaking a law.
+    Angles are the paper's theta: radians, counter-clockwise from east."""
+
+    theta_rad: np.ndarray  # own heading
+    theta_t_rad: np.ndarray  # the route's target heading (-grad V of Eq. 2, computed for every law)
+    perception: Perception  # what each agent senses now: directed pairs (i senses j), bearing in i's frame, surface distance
+    v_min_mps: np.ndarray  # the agents' speed band
+    v_max_mps: np.ndarray
+    K_per_s: np.ndarray  # the navigation heading gain K (scalar or (N,))
+    sensor: SensorParams  # the footprint: Rs_m, alpha_s_rad (scalars or (N,))
+    time_s: float  # time of this law step
+    period_s: float  # the law period: time since the previous law step
+
+    @property
+    def n(self) -> int:
+        return self.theta_rad.shape[0]
+
+
+@dataclass(frozen=True)
+class LawDeclaration:
+    """What :func:`law` attaches to a law's function."""
+
+    params: type
+    initial_state: Callable[[int, Any], Any] | None = None  # (n_agents, params) -> the state before the first step
+
+    @property
+    def stateful(self) -> bool:
+        return self.initial_state is not None
+
+
+def law(params: type = NoParameters, *, initial_state=None):
+    """Mark a function as a law whose parameters are the frozen dataclass ``params``.
+
+    ``initial_state(n_agents, params)``, if given, makes the law stateful:
+    it is called as ``function(inputs, params, state)`` and returns
+    ``(u, v, w_max, new_state)``; it must not mutate the state it was given."""
+    if not (isinstance(params, type) and is_dataclass(params) and params.__dataclass_params__.frozen):
+        raise TypeError(f"law({params!r}): the parameters must be a frozen dataclass")
+    for f in fields(params):
+        if METADATA_KEY not in f.metadata:
+            raise TypeError(f"{params.__name__}.{f.name}: declare it with controllers.lawkit.parameter()")
+    if initial_state is not None and not callable(initial_state):
+        raise TypeError("initial_state must be callable: (n_agents, params) -> state")
+
+    def mark(function):
+        function.__law__ = LawDeclaration(params, initial_state)
+        return function
+
+    return mark
+
+
+def declaration_of(function) -> LawDeclaration | None:
+    """The declaration :func:`law` attached, or None for anything else."""
+    declared = getattr(function, "__law__", None)
+    return declared if isinstance(declared, LawDeclaration) else None
+
+
+def summary_of(function) -> str:
+    """The first paragraph of a law's docstring, on one line."""
+    doc = inspect.getdoc(function) or ""
+    return " ".join(doc.split("\n\n")[0].split())

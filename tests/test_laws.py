@@ -1,0 +1,271 @@
+"""Laws as plugins: the shipped laws through the plugin path, the [law] table's keys, the
+reference, and an external law package installed and flown."""
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from controllers.deconfliction import AvoidanceParams, DeconflictionParams, deconfliction_command, navigation_only_command
+from controllers.lawkit import law, parameter
+from controllers.navigation import NavigationGains, target_heading
+from controllers.sensing import SensorParams, sense
+from harness.config.laws import installed_laws, resolve_law
+from harness.config.scenario import load_scenario, scenario_from_table
+from harness.config.schema import ConfigError
+from harness.sim.guidance import Guidance
+from harness.sim.setup import prepare_run
+
+from conftest import FAST, ROOT, SCENARIOS, cli
+
+HEAD_ON = SCENARIOS / "paper_head_on.toml"
+SET_FAST = [a for s in FAST for a in ("--set", s)]
+EXTERNAL = ROOT / "tests" / "data" / "external_law"
+
+
+# -- the shipped laws through the plugin path -----------------------------------
+
+def _random_airspace(seed: int, n: int, kind: str):
+    """A scenario table of ``n`` agents packed close together, each with its own speed band."""
+    rng = np.random.default_rng(seed)
+    v_min = rng.uniform(0.5, 0.9, n)
+    agents = [
+        {"id": f"a{k}", "start_m": [float(8.0 * k), float(rng.uniform(-3, 3))], "heading_deg": float(rng.uniform(-180, 180)),
+         "waypoints_m": [[float(rng.uniform(-60, 60)), float(rng.uniform(-60, 60))]],
+         "v_min_mps": float(v_min[k]), "v_max_mps": float(v_min[k] + rng.uniform(0.0, 0.5))}
+        for k in range(n)
+    ]
+    law = {"kind": kind, "K_per_s": float(rng.uniform(0.2, 1.5)), "Kp": float(rng.uniform(0, 40)), "Rp_m": float(rng.uniform(0.5, 3)),
+           "Ra_m": float(rng.uniform(0, 10))}
+    return {"name": "random", "simulation": {"duration_s": 10.0}, "law": law, "agents": agents,
+            "sensing": {"Rs_m": float(rng.uniform(12, 40)), "alpha_s_deg": float(rng.uniform(90, 179))}}
+
+
+@pytest.mark.parametrize("kind, old", [("roelofsen2015", deconfliction_command), ("navigation_only", navigation_only_command)])
+@pytest.mark.parametrize("seed", range(8))
+def test_a_shipped_law_through_the_plugin_path_commands_exactly_what_the_direct_call_did(kind, old, seed):
+    setup = prepare_run(scenario_from_table(_random_airspace(seed, 7, kind)))
+    a, s = setup.agents, setup.flown
+    rng = np.random.default_rng(100 + seed)
+    q = a.start_m + rng.normal(0.0, 4.0, a.start_m.shape)  # closer still: several pairs inside Ra
+    theta = rng.uniform(-np.pi, np.pi, a.n)
+    i, j = np.triu_indices(a.n, k=1)
+    guidance = Guidance(setup)  # the one place the harness calls a law
+    command = guidance.command(q, theta, (i, j, np.hypot(*(q[j] - q[i]).T)), step=0)
+
+    params = DeconflictionParams(  # the parameters as the harness built them before laws were plugins
+        navigation=NavigationGains(K_per_s=s.law.K_per_s, Kp=s.law.Kp, Rp_m=s.law.Rp_m),
+        sensor=SensorParams(Rs_m=s.sensing.Rs_m, alpha_s_rad=math.radians(s.sensing.alpha_s_deg)),
+        avoidance=AvoidanceParams(Ra_m=s.law.params.Ra_m, v_min_mps=a.v_min_mps, v_max_mps=a.v_max_mps),
+    )
+    perception = sense(q, theta, a.radius_m, np.concatenate((i, j)), np.concatenate((j, i)), params.sensor)
+    q_o, q_d = guidance.leg_ends
+    theta_t = target_heading(q, q_o, q_d, params.navigation.Kp, params.navigation.Rp_m)
+    u, v, w_max = old(theta, theta_t, perception, params)
+    if kind == "roelofsen2015":
+        assert len(perception.i) > 0 and w_max.max() > 0  # the avoidance term is exercised
+    # exactly: the plugin path must not change a bit of any command
+    np.testing.assert_array_equal(command.u_rad_s, u)
+    np.testing.assert_array_equal(command.v_mps, v)
+    np.testing.assert_array_equal(command.w_max, w_max)
+
+
+def test_the_shipped_laws_are_entry_points_like_any_other():
+    laws = installed_laws()
+    assert laws["roelofsen2015"].target == "controllers.deconfliction:roelofsen2015"
+    assert laws["navigation_only"].target == "controllers.deconfliction:navigation_only"
+    assert laws["roelofsen2015"].distribution.startswith("deconfliction-harness ")
+    # by name and as module:function, the same function
+    assert resolve_law("roelofsen2015").function is resolve_law("controllers.deconfliction:roelofsen2015").function
+
+
+# -- the [law] table --------------------------------------------------------------
+
+def _problems(overrides, path=HEAD_ON):
+    with pytest.raises(ConfigError) as caught:
+        load_scenario(path, overrides)
+    return caught.value.render()
+
+
+def test_an_unknown_law_key_names_file_key_and_the_laws_keys():
+    text = _problems(["law.Raa=2"])
+    assert f"{HEAD_ON}: law.Raa (set by --set): unknown key (did you mean \"Ra_m\"?)" in text
+    assert "allowed keys: kind, K_per_s, Kp, Rp_m, waypoint_accept_m and roelofsen2015's own: Ra_m" in text
+
+
+def test_an_unknown_kind_lists_the_installed_laws():
+    text = _problems(["law.kind=orca"])
+    assert 'law.kind (set by --set): got "orca"' in text
+    assert '"navigation_only", "roelofsen2015"' in text
+
+
+@pytest.mark.parametrize(
+    "kind, reason",
+    [
+        ("no_such_package.laws:mine", "no module named 'no_such_package'"),
+        ("controllers.deconfliction:nothing_here", "has no 'nothing_here'"),
+        ("controllers.deconfliction:avoidance_weight", "is not a law: decorate it"),
+        ("roelofsen 2015", "installed laws"),
+    ],
+)
+def test_a_kind_that_does_not_resolve_says_why(kind, reason):
+    text = _problems([f'law.kind="{kind}"'])
+    assert "law.kind (set by --set)" in text and reason in text
+
+
+def test_a_bad_kind_exits_2_naming_it(tmp_path):
+    code, out, err = cli("run", HEAD_ON, "--out", tmp_path, "--set", "law.kind=orca")
+    assert code == 2 and 'law.kind (set by --set): got "orca"' in err and "Traceback" not in err
+    assert not (tmp_path / "paper_head_on").exists()
+
+
+def test_a_laws_own_key_is_checked_against_the_sensor():
+    text = _problems(["law.Ra_m=30"])
+    assert "law.Ra_m (set by --set): got 30.0; expected a number < sensing.Rs_m (30) (m)" in text
+
+
+def test_the_laws_own_keys_are_read_back_and_scaled_like_any_other():
+    scenario = load_scenario(HEAD_ON, ["law.Ra_m=2.5"])
+    assert scenario.law.params.Ra_m == 2.5 and scenario.law.Ra_m == 2.5  # the table's keys, read either way
+    setup = prepare_run(scenario, "6dof")
+    L = setup.scaling.length_scale_m
+    assert setup.flown.law.params.Ra_m == pytest.approx(2.5 * L, rel=1e-15)  # a length: x L, as law.Rp_m
+    assert setup.flown.law.Rp_m == pytest.approx(1.0 * L, rel=1e-15)
+    assert setup.approach_m == setup.flown.law.params.Ra_m  # intrusions are diagnosed from Ra
+
+
+# -- the reference -------------------------------------------------------------------
+
+def test_reference_of_one_law_and_of_all():
+    code, out, _ = cli("reference", "--law", "roelofsen2015")
+    assert code == 0
+    assert "Eq. 7-10" in out and "entry point of deconfliction-harness" in out
+    assert "| `law.Ra_m` | 4.0 | a number >= 0 and <= 1e+06 (m) | length |" in out
+    for args in (["reference", "--law"], ["reference", "laws"]):
+        code, out, _ = cli(*args)
+        assert code == 0 and "`roelofsen2015`" in out and "`navigation_only`" in out
+        assert "`controllers.deconfliction:navigation_only`" in out
+    code, _, err = cli("reference", "--law", "orca")
+    assert code == 2 and "harness reference: --law orca: not a law" in err and '"roelofsen2015"' in err
+
+
+def test_the_scenario_reference_names_the_law_keys():
+    code, out, _ = cli("reference")
+    assert "| `law.kind` | \"roelofsen2015\" | an installed law's name, or `package.module:function` |" in out
+    assert "| `law.Ra_m` | 4.0 |" in out and "`harness reference --law KIND`" in out
+
+
+# -- a law's failures end the run with a report ----------------------------------------
+
+@law()
+def nan_for_the_second_agent(inputs, params):
+    """A broken law: the second agent's turn rate is NaN once anything is sensed."""
+    u = np.zeros(inputs.n)
+    if len(inputs.perception.i):
+        u[1] = np.nan
+    return u, inputs.v_max_mps, np.zeros(inputs.n)
+
+
+def test_a_law_that_commands_nan_ends_the_run_naming_the_agent_and_time(tmp_path):
+    no_ra = tmp_path / "head_on.toml"
+    no_ra.write_text(HEAD_ON.read_text().replace("Ra_m = 4.0\n", ""))
+    code, out, err = cli("run", no_ra, "--out", tmp_path, "--no-record", *SET_FAST, "--set", "law.kind=test_laws:nan_for_the_second_agent")
+    assert code == 1, err
+    summary = json.loads((tmp_path / "paper_head_on" / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["failure"]["agent"] == "east"
+    assert "law test_laws:nan_for_the_second_agent commanded a non-finite turn rate" in summary["failure"]["cause"]
+    # the agents sense each other at Rs = 30 m surface distance, 32 m apart: (100 - 32) / 2 s in
+    assert summary["failure"]["time_s"] == pytest.approx(34.0, abs=0.05)  # one law period (20 Hz): the law acts at law steps
+
+
+# -- an external law package --------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def external_site(tmp_path_factory):
+    """The package in tests/data/external_law, pip-installed into a folder of its own."""
+    root = tmp_path_factory.mktemp("external_law")
+    source = root / "source"
+    shutil.copytree(EXTERNAL, source)  # pip builds in the source folder: keep tests/data clean
+    site = root / "site"
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(source)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return site
+
+
+def _harness(site, *args, cwd=ROOT):
+    env = dict(os.environ, PYTHONPATH=f"{site}{os.pathsep}{ROOT}")
+    return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], capture_output=True, text=True, cwd=cwd, env=env, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def head_on_without_ra(tmp_path_factory):
+    """The head-on scenario for laws without Ra (an unknown key for them)."""
+    path = tmp_path_factory.mktemp("scenario") / "head_on.toml"
+    path.write_text(HEAD_ON.read_text().replace("Ra_m = 4.0\n", ""))
+    return path
+
+
+def _summary(out):
+    return json.loads((out / "paper_head_on" / "summary.json").read_text())
+
+
+def test_an_external_law_flies_by_entry_point_and_by_module_function(external_site, head_on_without_ra, tmp_path):
+    runs = {}
+    for kind in ("always_slow", "slowdown_law:always_slow"):
+        out = tmp_path / kind.replace(":", "_")
+        r = _harness(external_site, "run", head_on_without_ra, "--out", out, "--no-record", *SET_FAST, "--set", f"law.kind={kind}")
+        assert r.returncode == 1, r.stderr  # navigation alone: the head-on collides, as the expect says it must not
+        runs[kind] = _summary(out)
+    by_name, by_path = runs.values()
+    assert by_name["law"] == "always_slow" and by_path["law"] == "slowdown_law:always_slow"
+    for doc in (by_name, by_path):
+        for key in ("law", "overrides", "scenario"):
+            doc.pop(key)
+    assert by_name == by_path  # the same law, found two ways
+    # 0.1 m/s below Vmax = 1 from the first law step: 99 m to the acceptance circle at 0.9 m/s
+    for agent in by_name["agents"]:
+        assert agent["arrival_time_s"] == pytest.approx(99.0 / 0.9, abs=0.05)  # arrival is tested at law steps (20 Hz)
+
+
+def test_an_external_laws_parameter_is_validated_shown_and_scaled(external_site, head_on_without_ra):
+    r = _harness(external_site, "check", head_on_without_ra, "--set", "law.kind=always_slow", "--set", "law.slow_by_mps=11")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "law.slow_by_mps (set by --set): got 11; expected a number >= 0 and <= 10 (m/s)" in r.stderr
+    r = _harness(external_site, "check", HEAD_ON, "--set", "law.kind=always_slow")  # the file's Ra_m is roelofsen2015's
+    assert r.returncode == 2 and "law.Ra_m: unknown key" in r.stderr and "always_slow's own: slow_by_mps" in r.stderr
+
+    r = _harness(external_site, "reference", "--law", "always_slow")
+    assert r.returncode == 0, r.stderr
+    assert "entry point of slowdown-law 0.1.0: slowdown_law:always_slow" in r.stdout
+    assert "| `law.slow_by_mps` | 0.1 | a number >= 0 and <= 10 (m/s) | speed | how much below Vmax" in r.stdout
+    r = _harness(external_site, "reference", "laws")
+    assert "`always_slow`" in r.stdout and "`closing_slow`" in r.stdout and "`roelofsen2015`" in r.stdout
+
+    # paper units onto the aircraft: a speed, x the aircraft's cruise speed
+    code = ("from harness.config.scenario import load_scenario; from harness.sim.setup import prepare_run; "
+            f"s = prepare_run(load_scenario({str(head_on_without_ra)!r}, ['law.kind=always_slow']), '6dof'); "
+            "print(s.flown.law.params.slow_by_mps / 0.1, s.scaling.speed_mps)")
+    env = dict(os.environ, PYTHONPATH=f"{external_site}{os.pathsep}{ROOT}")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    ratio, speed = map(float, r.stdout.split())
+    assert ratio == pytest.approx(speed, rel=1e-12)  # 0.1 x S, to rounding of the division
+
+
+def test_a_stateful_external_law_keeps_its_estimate_between_steps(external_site, head_on_without_ra, tmp_path):
+    r = _harness(external_site, "run", head_on_without_ra, "--out", tmp_path / "closing", "--no-record", *SET_FAST, "--set", "law.kind=closing_slow")
+    assert r.returncode == 1, r.stderr
+    closing = _summary(tmp_path / "closing")
+    r = _harness(external_site, "run", head_on_without_ra, "--out", tmp_path / "nav", "--no-record", *SET_FAST, "--set", "law.kind=navigation_only")
+    nav = _summary(tmp_path / "nav")
+    for slow, fast in zip(closing["agents"], nav["agents"]):
+        # a range rate needs two measurements: the law reacted, so its state carried the first
+        assert slow["max_avoidance_weight"] == 1.0 and fast["max_avoidance_weight"] == 0.0
+        # at Vmin = 0.8 from sensing (34 s) to the crossing (~ 50 s): at least 3 s later than at Vmax
+        assert slow["arrival_time_s"] > fast["arrival_time_s"] + 3.0
