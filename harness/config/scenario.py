@@ -13,14 +13,14 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from harness.config.encounters import Encounter, generate_agents
-from harness.config.files import is_json, read_table
-from harness.config.overrides import apply_overrides
-from harness.config.profiles import available_profiles
 from controllers.deconfliction import Roelofsen2015
 from controllers.lawkit import NoParameters
 from controllers.sensing import SensorParams
+from harness.config.encounters import Encounter, generate_agents
+from harness.config.files import is_json, read_table
 from harness.config.laws import DEFAULT_LAW, LawNotFound, resolve_law
+from harness.config.overrides import apply_overrides
+from harness.config.profiles import available_profiles
 from harness.config.schema import ABSENT, INT64, ConfigError, Problem, build, setting
 
 NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]*"

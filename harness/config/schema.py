@@ -19,7 +19,7 @@ from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 
 # One metadata format for scenario settings and law parameters (a law declares its own
 # with controllers.lawkit.parameter, without importing the harness).
-from controllers.lawkit import METADATA_KEY, SCALES, Setting
+from controllers.lawkit import METADATA_KEY, SCALES, Setting  # noqa: F401 (SCALES: read from here too)
 
 INT64 = 2**63  # integers are held in 64 bits by numpy and JSON readers alike
 
