@@ -152,7 +152,7 @@ def bench_sweep(runs: int = 24, workers: int = 2, base: Path = ROOT / "scenarios
     times, results = {}, {}
     for n in (1, workers):
         with tempfile.TemporaryDirectory() as tmp, Clock() as clock:
-            rows, _ = run_campaign(campaign, Path(tmp), LocalExecutor(n))
+            rows, _ = run_campaign(campaign, Path(tmp), LocalExecutor(n), with_linear=False)  # the runs' speed-up alone
         times[n] = clock.wall_s
         results[n] = [(r["min_margin_m"], r["intrusions"]) for r in rows]
         out(f"  {n} worker(s): {times[n]:8.2f} s wall")

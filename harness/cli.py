@@ -268,7 +268,10 @@ def cmd_sweep(args) -> int:
     executor = executor_for(args.workers, args.scheduler)
     with interrupts():  # the executor stops its workers with further signals ignored
         try:
-            rows, ran = run_campaign(campaign, out_dir, executor, progress=campaign_progress(f"sweep {campaign.name}"))
+            rows, ran = run_campaign(
+                campaign, out_dir, executor, progress=campaign_progress(f"sweep {campaign.name}"),
+                linear_progress=campaign_progress(f"sweep {campaign.name}: linear figures", unit="gain sets"),
+            )
         except (Interrupted, CampaignAborted) as exc:
             done = len(list((out_dir / "runs").glob("*.json")))
             why = f"stopped: {exc}" if isinstance(exc, CampaignAborted) else "interrupted"

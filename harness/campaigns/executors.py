@@ -1,7 +1,8 @@
 """Where a campaign's runs execute: this process, local worker processes, or a Dask cluster.
 
-Every executor runs the same function, :func:`run_one`, so the numbers do
-not depend on where a run flew. Local workers stop when the campaign does:
+Every executor runs the same function, :func:`run_one` (or, for the linear
+figures of a campaign's gain sets, the function it is given), so the numbers
+do not depend on where a run flew. Local workers stop when the campaign does:
 an interrupt kills them at once (their unfinished runs are redone on
 resume), and a worker whose parent has died exits by itself.
 """
@@ -70,11 +71,11 @@ class LocalExecutor:
             raise ConfigError("--workers", [Problem("", workers, "a number of processes >= 1")])
         self.workers = workers
 
-    def run(self, tasks):
-        """Yield ``(spec, row)`` as runs finish; ``tasks`` is an iterable of (spec, args)."""
+    def run(self, tasks, fn=run_one):
+        """Yield ``(spec, fn(*args))`` as tasks finish; ``tasks`` is an iterable of (spec, args)."""
         if self.workers == 1:
             for spec, args in tasks:
-                yield spec, run_one(*args)
+                yield spec, fn(*args)
             return
         import concurrent.futures
         import multiprocessing
@@ -87,7 +88,7 @@ class LocalExecutor:
         try:
             while True:
                 for spec, args in tasks:
-                    pending[pool.submit(run_one, *args)] = spec
+                    pending[pool.submit(fn, *args)] = spec
                     if len(pending) >= IN_FLIGHT_PER_WORKER * self.workers:
                         break
                 if not pending:
@@ -148,11 +149,17 @@ class DaskExecutor:
             socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
         except OSError as exc:
             raise ConfigError("--scheduler", [Problem("", address, f"a reachable Dask scheduler (nothing answered within {CONNECT_TIMEOUT_S:g} s: {exc})")]) from None
+        self.address, self._url = address, f"{scheme}://{host}:{port}"
+        self.client = self._connect()
+
+    def _connect(self):
+        from distributed import Client
+
         outcome = {}
 
         def connect():
             try:
-                outcome["client"] = Client(f"{scheme}://{host}:{port}", timeout=f"{HANDSHAKE_TIMEOUT_S:g}s")
+                outcome["client"] = Client(self._url, timeout=f"{HANDSHAKE_TIMEOUT_S:g}s")
             except BaseException as exc:  # noqa: BLE001 - whatever it is, the address is not a usable scheduler
                 outcome["error"] = exc
 
@@ -162,14 +169,16 @@ class DaskExecutor:
         if "client" not in outcome:
             why = outcome.get("error")
             detail = f"{type(why).__name__}: {why}" if why is not None else f"no handshake within {HANDSHAKE_TIMEOUT_S + 2:g} s"
-            raise ConfigError("--scheduler", [Problem("", address, f"a Dask scheduler (something listens there, but it did not answer as one: {detail})")])
-        self.client = outcome["client"]
+            raise ConfigError("--scheduler", [Problem("", self.address, f"a Dask scheduler (something listens there, but it did not answer as one: {detail})")])
+        return outcome["client"]
 
-    def run(self, tasks):
+    def run(self, tasks, fn=run_one):
         from distributed import as_completed
 
+        if self.client is None:  # a campaign's second pass (its runs after its gain sets' linear figures)
+            self.client = self._connect()
         tag = uuid.uuid4().hex[:8]  # task keys unique to this campaign pass on a shared cluster
-        futures = {self.client.submit(run_one, *args, pure=False, key=f"run-{spec.index}-{tag}"): spec for spec, args in tasks}
+        futures = {self.client.submit(fn, *args, pure=False, key=f"{fn.__name__}-{getattr(spec, 'index', spec)}-{tag}"): spec for spec, args in tasks}
         try:
             for future in as_completed(futures):
                 try:
@@ -180,6 +189,7 @@ class DaskExecutor:
         finally:
             self.client.cancel(list(futures))
             self.client.close()
+            self.client = None
 
 
 def executor_for(workers: int, scheduler: str | None):

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.campaigns import linear
 from harness.campaigns.stats import CONFIDENCE, aggregate, flown_column
 from harness.campaigns.sweep import Campaign
 from harness.output.files import save_figure, write_text_atomic
@@ -49,7 +50,7 @@ def _unit(key: str) -> str:
 def write_tables(campaign: Campaign, rows, points, out_dir: Path):
     keys = list(campaign.keys)
     flown = [flown_column(k) for k in flown_keys(campaign, rows)]
-    write_text_atomic(out_dir / "results.csv", _csv(rows, ["index", "point", "replicate", "seed", *keys, *flown, *RESULT_COLUMNS]))
+    write_text_atomic(out_dir / "results.csv", _csv(rows, ["index", "point", "replicate", "seed", *keys, *flown, *RESULT_COLUMNS, *linear.result_columns(rows)]))
     # the columns are what campaign_stats.aggregate gives, in its order
     write_text_atomic(out_dir / "aggregate.csv", _csv(points, list(points[0]) if points else ["point", *keys]))
 
@@ -117,6 +118,8 @@ def write_plots(campaign: Campaign, rows, points, out_dir: Path) -> list[str]:
         written.append(name)
     if campaign.design == "grid" and len(campaign.keys) == 2:
         written.append(_heatmap(campaign, points, flown, out_dir, plt, matplotlib))
+    if linear.present(rows):
+        written.append(linear.write_plot(campaign, points, rows, out_dir, plt))
     return written
 
 
@@ -169,6 +172,8 @@ def write_report(campaign: Campaign, rows, points, out_dir: Path, plots: list[st
         "```",
         "",
     ]
+    if linear.present(rows):
+        md += linear.markdown(campaign, points, rows)
     md += [f"![{p}]({p})" for p in plots]
     if errors:
         md += ["", "## Runs that did not complete", ""]
@@ -177,7 +182,7 @@ def write_report(campaign: Campaign, rows, points, out_dir: Path, plots: list[st
 
 
 def write_outputs(campaign: Campaign, rows, out_dir: Path) -> dict:
-    points = aggregate(rows, campaign.keys)
+    points = linear.with_columns(aggregate(rows, campaign.keys), rows)
     write_tables(campaign, rows, points, out_dir)
     plots = write_plots(campaign, rows, points, out_dir)
     write_report(campaign, rows, points, out_dir, plots)
@@ -188,6 +193,8 @@ def print_outcome(campaign: Campaign, rows, ran: int, outputs: dict) -> int:
     """The console's account of a campaign; exit 0 when every run completed, 1 otherwise."""
     print(printable(f"sweep {campaign.name}: {len(rows)} runs ({ran} run now, {len(rows) - ran} from a previous pass), mode {campaign.mode}"))
     print(table(campaign, outputs["points"], flown_keys(campaign, rows)))
+    if linear.present(rows):
+        print(linear.table(campaign, outputs["points"], rows))
     bad = [r for r in rows if r["status"] != "completed"]
     for r in bad[:10]:
         print(printable(f"  run {r['index']} {r['status']}: {r['error']}"))

@@ -4,11 +4,15 @@ Each finished run is stored at once as ``OUT/<sweep>/runs/<index>.json``
 (written whole or not at all); a rerun of the same campaign skips every run
 whose stored spec is identical, so an interrupted campaign resumes. A stored
 file that is unreadable or of the wrong shape counts as not finished.
+When aircraft fly, the linear figures of the campaign's gain sets come first
+(:mod:`harness.campaigns.linear`, stored and resumed the same way) and every
+row carries its design point's.
 """
 
 import json
 from pathlib import Path
 
+from harness.campaigns import linear
 from harness.campaigns.stats import flown_column
 from harness.campaigns.sweep import Campaign, RunSpec
 from harness.config.scaling import Scaling, physical_value
@@ -26,8 +30,10 @@ def _stored(path: Path, key: str) -> dict | None:
     return doc
 
 
-def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None) -> tuple[list[dict], int]:
-    """Every run of the campaign, resuming from what ``out_dir`` holds; returns (rows by index, runs done now)."""
+def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None, linear_progress=None, with_linear: bool = True) -> tuple[list[dict], int]:
+    """Every run of the campaign, resuming from what ``out_dir`` holds; returns (rows by index, runs done now).
+    ``with_linear``: also the linear figures of its gain sets, where aircraft fly."""
+    figures = linear.linear_figures(campaign, out_dir, executor, linear_progress) if with_linear and linear.applies(campaign) else None
     runs_dir = out_dir / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
     for stale in runs_dir.glob(f"*{PARTIAL}"):  # a write cut short by an interrupt: that run is redone
@@ -52,7 +58,10 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None) -> 
         failed += doc["status"] != "completed"
         if progress:
             progress(len(rows), total, failed)
-    return [rows[k] for k in sorted(rows)], len(todo)
+    ordered = [rows[k] for k in sorted(rows)]
+    if figures is not None:
+        ordered = [r | figures.columns[r["point"]] for r in ordered]
+    return ordered, len(todo)
 
 
 def _row(campaign: Campaign, spec: RunSpec, result: dict) -> dict:

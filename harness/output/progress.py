@@ -20,8 +20,8 @@ def progress_printer(label: str):
     return show
 
 
-def campaign_progress(label: str):
-    """``show(done, total, failed)``: a live line on a terminal, a line per tenth otherwise."""
+def campaign_progress(label: str, unit: str = "runs"):
+    """``show(done, total, failed)``: a live line on a terminal, a line per tenth otherwise; ``unit`` names what is counted."""
     start = time.monotonic()
     tty = sys.stderr.isatty()
     last = [-1]
@@ -32,7 +32,7 @@ def campaign_progress(label: str):
         if not tty and tenth == last[0] and done < total:
             return
         last[0] = tenth
-        text = f"{label}: {done}/{total} runs ({failed} failed or in error)  {elapsed:6.1f} s"
+        text = f"{label}: {done}/{total} {unit} ({failed} failed or in error)  {elapsed:6.1f} s"
         sys.stderr.write(("\r" + text) if tty else text + "\n")
         if tty and done >= total:
             sys.stderr.write("\n")
