@@ -10,10 +10,12 @@ first, then altitude and heading, then airspeed (setting latitude after the
 airspeed changes the airspeed), then ``run_ic``, engines running, full trim.
 """
 
+import ctypes
 import dataclasses
 import math
 import os
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,12 +90,57 @@ class Trim:
 
 
 class SetupError(Exception):
-    """An aircraft could not be set up (failed trim, missing property)."""
+    """An aircraft could not be set up (failed trim, missing property); a failed trim also
+    says at which speed and altitude."""
 
-    def __init__(self, agent: str, cause: str):
+    def __init__(self, agent: str, cause: str, speed_mps: float | None = None, altitude_m: float | None = None, complaint: str = ""):
         self.agent = agent
         self.cause = cause
+        self.speed_mps = speed_mps
+        self.altitude_m = altitude_m
+        self.complaint = complaint  # what JSBSim's trim said
         super().__init__(f"{agent}: {cause}")
+
+
+def _flush_c_stdout():
+    """Flush C's stdout buffer (where JSBSim's C++ output waits when stdout is not a terminal)."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C library to reach this way (Windows): nothing buffered to lose
+        pass
+
+
+def _full_trim(fdm) -> str | None:
+    """JSBSim's full trim; None when it converges, else its complaint ("" when it gives none).
+
+    The trim writes its complaint ("Sorry, udot doesn't appear to be
+    trimmable") from C++, past Python's sys.stdout and sys.stderr: file
+    descriptors 1 and 2 are pointed at a temporary file for the call, so the
+    console stays clean and the text can go into the error."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    _flush_c_stdout()
+    saved = {fd: os.dup(fd) for fd in (1, 2)}
+    with tempfile.TemporaryFile() as captured:
+        for fd in saved:
+            os.dup2(captured.fileno(), fd)
+        try:
+            try:
+                fdm["simulation/do_simple_trim"] = 1
+                failed = False
+            except jsbsim.TrimFailureError:
+                failed = True
+        finally:
+            _flush_c_stdout()
+            for fd, copy in saved.items():
+                os.dup2(copy, fd)
+                os.close(copy)
+        captured.seek(0)
+        text = captured.read().decode("utf-8", errors="replace")
+    if not failed:
+        return None
+    said = list(dict.fromkeys(line.strip() for line in text.splitlines() if line.strip()))
+    return "; ".join(said)
 
 
 class _QuietLogger(jsbsim.FGLogger):
@@ -186,12 +233,12 @@ class JSBSimFleet:
             fdm["ic/vt-kts"] = float(speed_mps[k]) / KT_MPS
             fdm.run_ic()
             fdm["propulsion/set-running"] = -1
-            try:
-                fdm["simulation/do_simple_trim"] = 1
-            except jsbsim.TrimFailureError:
+            complaint = _full_trim(fdm)
+            if complaint is not None:
                 raise SetupError(
-                    agent, f"trim failed for {models[k].name} at {float(speed_mps[k]):.1f} m/s, {altitude_m[k]:.0f} m"
-                ) from None
+                    agent, f"trim failed for {models[k].name} at {float(speed_mps[k]):.1f} m/s, {altitude_m[k]:.0f} m" + (f" (JSBSim: {complaint})" if complaint else ""),
+                    float(speed_mps[k]), float(altitude_m[k]), complaint,
+                )
             fdm.set_dt(dt_s)
             # Every instance seeds its turbulence with 0 unless told otherwise.
             fdm["simulation/randomseed"] = int(seeds[k])

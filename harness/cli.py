@@ -75,9 +75,10 @@ def cmd_run(args) -> int:
     from harness.results.console import render
     from harness.results.convergence import render_step_check
     from harness.run import check_step, fly, record_every_ticks
+    from harness.config.search import extra_dirs
     from harness.sim.setup import prepare_run
 
-    scenario = load_scenario(args.scenario, args.set)
+    scenario = load_scenario(args.scenario, args.set, extra_dirs(args.aircraft_path))
     setup = prepare_run(scenario, args.mode, str(args.scenario), args.set)
     record = not args.no_record
     if record:
@@ -118,21 +119,25 @@ def _interrupted_run(folder, exc: Interrupted) -> int:
 
 
 def cmd_check(args) -> int:
+    from harness.config.fleet import describe_fleet
     from harness.config.scenario import load_scenario
+    from harness.config.search import extra_dirs
     from harness.sim.setup import prepare_run
 
-    scenario = load_scenario(args.scenario, args.set)
+    scenario = load_scenario(args.scenario, args.set, extra_dirs(args.aircraft_path))
     setup = prepare_run(scenario, args.mode, str(args.scenario), args.set)
     flown = setup.flown
     how = "" if args.mode == "unicycle" else f"; flown for {flown.simulation.duration_s:g} s by {', '.join(sorted(set(setup.agents.aircraft)))}"
     print(printable(f"{args.scenario}: ok for {args.mode} ({len(scenario.agents)} agents, {scenario.simulation.duration_s:g} s, law {scenario.law.kind}{how})"))
+    for line in describe_fleet(scenario):
+        print(printable(f"  {line}"))
     return EXIT_OK
 
 
 def cmd_reference(args) -> int:
-    from harness.config.reference import scenario_reference, sweep_reference
+    from harness.config.reference import profile_reference, scenario_reference, sweep_reference
 
-    print(scenario_reference() if args.what == "scenario" else sweep_reference())
+    print({"scenario": scenario_reference, "sweep": sweep_reference, "profile": profile_reference}[args.what]())
     return EXIT_OK
 
 
@@ -254,7 +259,10 @@ def cmd_bench(args) -> int:
 def cmd_gains(args) -> int:
     from harness.gains.command import gains_command
 
-    return gains_command(args.aircraft, args.set or [], args.write, Path(args.out), progress_printer(f"gains {args.aircraft}"))
+    from harness.config.search import extra_dirs
+
+    dirs = extra_dirs(args.aircraft_path)
+    return gains_command(args.aircraft, args.set or [], args.write, Path(args.out), progress_printer(f"gains {args.aircraft}"), dirs)
 
 
 def cmd_sweep(args) -> int:
@@ -263,7 +271,9 @@ def cmd_sweep(args) -> int:
     from harness.campaigns.runner import run_campaign
     from harness.campaigns.sweep import load_sweep
 
-    campaign = load_sweep(args.file)
+    from harness.config.search import extra_dirs
+
+    campaign = load_sweep(args.file, extra_dirs(args.aircraft_path))
     out_dir = Path(args.out) / campaign.name
     executor = executor_for(args.workers, args.scheduler)
     with interrupts():  # the executor stops its workers with further signals ignored
@@ -289,6 +299,13 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"harness {_version()}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
+    def aircraft_path_arg(p):
+        p.add_argument(
+            "--aircraft-path", action="append", default=[], metavar="DIR",
+            help="also search DIR for profiles (DIR/profiles/NAME.toml) and JSBSim models (DIR/models/aircraft/MODEL/), "
+            "after the scenario's own folder and before HARNESS_AIRCRAFT_PATH and the package's (repeatable)",
+        )
+
     def scenario_args(p):
         p.add_argument("scenario", help="scenario file (.toml), or a run's summary.json")
         p.add_argument(
@@ -296,6 +313,7 @@ def make_parser() -> argparse.ArgumentParser:
             help="override a scenario key by its path in the file, e.g. law.K_per_s=0.8 or agents[1].v_min_mps=1.0 (repeatable)",
         )
         p.add_argument("--mode", choices=MODES, default="unicycle", help="unicycle (the paper's model), 6dof (JSBSim aircraft) or twin (both, compared); default unicycle")
+        aircraft_path_arg(p)
 
     run = sub.add_parser("run", help="fly a scenario and write OUT/<name>/summary.json and recording.rrd")
     scenario_args(run)
@@ -339,10 +357,11 @@ def make_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=cmd_bench)
 
     gains = sub.add_parser("gains", help="linearize an aircraft, check (or design) its inner-loop gains, write a report")
-    gains.add_argument("aircraft", metavar="AIRCRAFT", help="aircraft profile name (aircraft/profiles/NAME.toml)")
+    gains.add_argument("aircraft", metavar="AIRCRAFT", help="aircraft profile: a name on the search path (DIR/profiles/NAME.toml), or a profile file")
     gains.add_argument("--write", action="store_true", help="design the gains from the profile's [design] targets and, if they pass, store them in the profile")
     gains.add_argument("--set", action="append", metavar="NAME=VALUE", help="try a changed gain (repeatable), e.g. --set roll_kp=0.3")
     gains.add_argument("--out", default="runs/gains", help="report directory (default runs/gains; the report goes in OUT/AIRCRAFT/)")
+    aircraft_path_arg(gains)
     gains.set_defaults(func=cmd_gains)
 
     sweep = sub.add_parser("sweep", help="run a campaign (grid or random design x seeds) and tabulate it")
@@ -350,6 +369,7 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
     sweep.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask distributed scheduler instead, e.g. tcp://10.0.0.1:8786")
     sweep.add_argument("--out", default="runs", help="output directory (default runs/; the campaign goes in OUT/<name>/)")
+    aircraft_path_arg(sweep)
     sweep.set_defaults(func=cmd_sweep)
 
     base = sub.add_parser("baseline", help="record (update) or check the separation margins of every shipped scenario")
@@ -359,10 +379,11 @@ def make_parser() -> argparse.ArgumentParser:
     base.add_argument("--set", action="append", metavar="KEY=VALUE", help="check: fly every scenario with this override, e.g. law.Ra_m=2")
     base.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
     base.add_argument("--check-step", action="store_true", help="check: also fly each at twice the rates and fail where a scenario recorded as converged no longer is")
+    aircraft_path_arg(base)
     base.set_defaults(func=cmd_baseline)
 
     ref = sub.add_parser("reference", help="print a file reference (Markdown), generated from the schema")
-    ref.add_argument("what", nargs="?", choices=("scenario", "sweep"), default="scenario", help="which file (default: scenario)")
+    ref.add_argument("what", nargs="?", choices=("scenario", "sweep", "profile"), default="scenario", help="which file (default: scenario)")
     ref.set_defaults(func=cmd_reference)
     return parser
 

@@ -48,30 +48,30 @@ def shipped_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
     return found
 
 
-def _tasks(scenarios, modes, overrides, step: bool):
+def _tasks(scenarios, modes, overrides, step: bool, aircraft_path=()):
     tasks = []
     for path in scenarios:
         for mode in modes:
             spec = RunSpec(len(tasks), len(tasks), 0, (("scenario", path.stem), ("mode", mode)), tuple(overrides))
-            tasks.append((spec, (str(path), mode, tuple(overrides), step)))
+            tasks.append((spec, (str(path), mode, tuple(overrides), step, tuple(aircraft_path))))
     return tasks
 
 
-def validate(scenarios, modes, overrides) -> None:
+def validate(scenarios, modes, overrides, aircraft_path=()) -> None:
     """Every scenario and mode with the overrides, as a run would load it: bad input shows before any flight."""
     from harness.config.scenario import load_scenario
     from harness.sim.setup import prepare_run
 
     for path in scenarios:
-        scenario = load_scenario(path, overrides)
+        scenario = load_scenario(path, overrides, aircraft_path)
         for mode in modes:
             prepare_run(scenario, mode, str(path), overrides)
 
 
-def fly_all(executor, scenarios=None, modes=MODES, overrides=(), progress=None, step: bool = False) -> dict:
+def fly_all(executor, scenarios=None, modes=MODES, overrides=(), progress=None, step: bool = False, aircraft_path=()) -> dict:
     """{scenario: {mode: measurement}} for the shipped scenarios."""
     scenarios = scenarios or shipped_scenarios()
-    tasks = _tasks(scenarios, modes, overrides, step)
+    tasks = _tasks(scenarios, modes, overrides, step, aircraft_path)
     out: dict = {}
     done = failed = 0
     for spec, row in executor.run(tasks):
@@ -176,6 +176,7 @@ def diff_table(verdicts: list[Verdict], baselines: dict) -> str:
 
 def baseline_command(args) -> int:
     from harness.campaigns.executors import LocalExecutor
+    from harness.config.search import extra_dirs
     from harness.output.progress import campaign_progress
 
     scenarios = shipped_scenarios()
@@ -189,10 +190,13 @@ def baseline_command(args) -> int:
     overrides = tuple(args.set or ())
     if args.action == "update" and overrides:
         raise ConfigError("--set", [Problem("", " ".join(overrides), "no overrides for update: a baseline records the shipped scenarios as they are")])
-    validate(scenarios, modes, overrides)
+    aircraft_path = tuple(str(d) for d in extra_dirs(getattr(args, "aircraft_path", ())))
+    if args.action == "update" and aircraft_path:
+        raise ConfigError("--aircraft-path", [Problem("", " ".join(aircraft_path), "no search directories for update: a baseline records the shipped aircraft")])
+    validate(scenarios, modes, overrides, aircraft_path)
     executor = LocalExecutor(args.workers)
     step = args.action == "update" or args.check_step
-    measured = fly_all(executor, scenarios, modes, overrides, progress=campaign_progress(f"baseline {args.action}"), step=step)
+    measured = fly_all(executor, scenarios, modes, overrides, progress=campaign_progress(f"baseline {args.action}"), step=step, aircraft_path=aircraft_path)
     if args.action == "update":
         for path in write_baselines(measured):
             print(f"wrote {path}")

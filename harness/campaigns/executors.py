@@ -26,16 +26,16 @@ class CampaignAborted(Exception):
     """The machinery under a campaign broke (a worker process died, the cluster went away)."""
 
 
-def run_one(base: str, mode: str, overrides: tuple[str, ...], check_step: bool = False) -> dict:
-    """Fly one run (and with ``check_step`` again at twice its rates); never raises for a
-    bad run: its row says what went wrong."""
+def run_one(base: str, mode: str, overrides: tuple[str, ...], check_step: bool = False, aircraft_path: tuple[str, ...] = ()) -> dict:
+    """Fly one run (and with ``check_step`` again at twice its rates), its aircraft found with
+    ``aircraft_path`` (``--aircraft-path``); never raises for a bad run: its row says what went wrong."""
     from harness.campaigns.rows import headline_row
     from harness.config.scenario import load_scenario
     from harness.run import check_step as step_check
     from harness.run import fly, prepare_run
 
     try:
-        setup = prepare_run(load_scenario(base, overrides), mode, base, overrides)
+        setup = prepare_run(load_scenario(base, overrides, aircraft_path), mode, base, overrides)
         summary = fly(setup)
         row = headline_row(summary)
         if check_step:

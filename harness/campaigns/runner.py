@@ -44,7 +44,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None) -> 
     failed = sum(r["status"] != "completed" for r in rows.values())
     if progress:
         progress(len(rows), total, failed)
-    tasks = ((spec, (str(campaign.base), campaign.mode, spec.overrides)) for spec in todo)
+    tasks = ((spec, (str(campaign.base), campaign.mode, spec.overrides, False, campaign.aircraft_path)) for spec in todo)
     for spec, result in executor.run(tasks):
         doc = _row(campaign, spec, result)
         write_json_atomic(runs_dir / f"{spec.index:06d}.json", doc)

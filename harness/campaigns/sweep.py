@@ -59,6 +59,7 @@ class Campaign:
     columns: tuple[tuple, ...]  # grid: the values per key; random: the drawn column per key
     n_points: int
     base_digest: str
+    aircraft_path: tuple[str, ...] = ()  # --aircraft-path: searched after the base's folder
 
     def point(self, p: int) -> tuple:
         """Design point ``p``'s values, in ``keys`` order (the grid in row-major order)."""
@@ -85,12 +86,15 @@ class Campaign:
         return (self.spec(k) for k in range(self.n_runs))
 
     def run_key(self, spec: RunSpec) -> str:
-        """What a stored run must match to be reused: the base file, the mode, the overrides."""
-        return digest(json.dumps([self.base_digest, self.mode, list(spec.overrides)]).encode())
+        """What a stored run must match to be reused: the base file, the mode, the overrides
+        (and the search directories, when given)."""
+        extra = [list(self.aircraft_path)] if self.aircraft_path else []  # keys of campaigns without them stay as they were
+        return digest(json.dumps([self.base_digest, self.mode, list(spec.overrides), *extra]).encode())
 
     def command(self, spec: RunSpec) -> str:
         sets = " ".join(f"--set {shlex.quote(s)}" for s in spec.overrides)
-        return f"harness run {shlex.quote(self.base_text)} --mode {self.mode} {sets}"
+        dirs = "".join(f" --aircraft-path {shlex.quote(d)}" for d in self.aircraft_path)
+        return f"harness run {shlex.quote(self.base_text)} --mode {self.mode}{dirs} {sets}"
 
 
 def _draw(design: RandomDesign, seed: int) -> tuple[tuple, ...]:
@@ -109,8 +113,9 @@ def _draw(design: RandomDesign, seed: int) -> tuple[tuple, ...]:
     return tuple(columns)
 
 
-def load_sweep(path) -> Campaign:
-    """Read and validate a sweep file and every design point's scenario; ConfigError on any problem."""
+def load_sweep(path, aircraft_path=()) -> Campaign:
+    """Read and validate a sweep file and every design point's scenario (aircraft found along
+    the base's folder, then ``aircraft_path``, ...); ConfigError on any problem."""
     path = Path(path)
     source = str(path)
     problems: list[Problem] = []
@@ -131,6 +136,7 @@ def load_sweep(path) -> Campaign:
         base_text=os.path.normpath(os.path.join(os.path.dirname(source), sweep.base)),
         base_table=read_table(base, "scenario"), mode=sweep.mode, seed=sweep.seed, seeds=sweep.seeds,
         fixed=sweep.set, keys=keys, design=design, columns=columns, n_points=sweep.n_points, base_digest=digest(base.read_bytes()),
+        aircraft_path=tuple(str(Path(d).resolve()) for d in aircraft_path),
     )
     _check_design_points(campaign, source)
     return campaign
@@ -138,13 +144,15 @@ def load_sweep(path) -> Campaign:
 
 def _check_design_points(campaign: Campaign, source: str):
     """Bad keys or values show now, before hours of runs: every design point's scenario, for the mode."""
+    from harness.config.search import search_path
     from harness.sim.setup import prepare_run
 
+    dirs = search_path(campaign.base.parent, campaign.aircraft_path)
     for p in range(campaign.n_points):
         spec = campaign.spec(p * campaign.seeds)
         where = f"design point {p}" + (f" ({', '.join(f'{k}={toml_literal(v)}' for k, v in spec.values)})" if spec.values else "")
         try:
-            scenario = scenario_from_table(campaign.base_table, str(campaign.base), spec.overrides)
+            scenario = scenario_from_table(campaign.base_table, str(campaign.base), spec.overrides, dirs)
             prepare_run(scenario, campaign.mode, str(campaign.base), spec.overrides)
         except ConfigError as exc:
             detail = "; ".join(exc.render().splitlines())

@@ -20,7 +20,6 @@ the same rule, so a twin run isolates the dynamics).
 import dataclasses
 from dataclasses import dataclass, fields, is_dataclass
 
-from harness.config.profiles import load_profile
 from harness.config.scenario import FAR_M, Scenario
 from harness.config.schema import Problem, scale_of, setting_of
 from harness.config.overrides import KeyPathError, parse_key_path
@@ -48,11 +47,11 @@ class Scaling:
 
 def cruise_altitude_m(scenario: Scenario) -> float:
     """The one altitude every aircraft holds (the law is 2-D): the scenario's, or the highest profile default."""
-    return scenario.sixdof.altitude_m or max(load_profile(a.aircraft).defaults.altitude_m for a in scenario.agents)
+    return scenario.sixdof.altitude_m or max(a.flown_profile.defaults.altitude_m for a in scenario.agents)
 
 
 def scaling_of(scenario: Scenario) -> Scaling:
-    profiles = [load_profile(a.aircraft) for a in scenario.agents]
+    profiles = [a.flown_profile for a in scenario.agents]
     ids = [a.id for a in scenario.agents]
     if scenario.sixdof.units == "physical":
         return Scaling("physical", 1.0, {i: 1.0 for i in ids}, 1.0)
@@ -65,6 +64,8 @@ def _scaled(instance, factors: dict):
     """``instance`` with every setting that declares a scale multiplied by its factor."""
     changes = {}
     for f in fields(instance):
+        if setting_of(f).derived:
+            continue  # where a value came from (a profile) does not scale
         value = getattr(instance, f.name)
         kind = setting_of(f).scale
         if is_dataclass(value):
@@ -87,7 +88,7 @@ def physical_scenario(scenario: Scenario, problems: list[Problem], scaling: Scal
     top = _scaled(dataclasses.replace(scenario, agents=()), scaling.factors())
     agents = []
     for k, agent in enumerate(scenario.agents):
-        profile = load_profile(agent.aircraft)
+        profile = agent.flown_profile
         flown = _scaled(agent, scaling.factors(scaling.speed_scale_mps[agent.id]))
         env = profile.envelope
         for key in ("v_min_mps", "v_max_mps"):

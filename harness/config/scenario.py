@@ -9,14 +9,17 @@ once, for the run.
 import copy
 import math
 from dataclasses import dataclass, fields, replace
+from pathlib import Path
 
 import numpy as np
 
 from harness.config.encounters import Encounter, generate_agents
 from harness.config.files import is_json, read_table
 from harness.config.overrides import apply_overrides
-from harness.config.profiles import available_profiles
+from harness.config.fleet import resolve_fleet
+from harness.config.profiles import Profile
 from harness.config.schema import ABSENT, INT64, ConfigError, Problem, build, setting
+from harness.config.search import search_path
 
 NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]*"
 NAME_DOC = "letters, digits, _ . - (starting with a letter or digit)"
@@ -93,15 +96,18 @@ class Agent:
     )
     aircraft: str = setting(
         DEFAULT_AIRCRAFT, pattern=NAME_PATTERN, pattern_doc=NAME_DOC, max_length=100,
-        doc="aircraft profile flown in `6dof` and `twin` modes (`aircraft/profiles/`)",
+        doc="aircraft profile flown in `6dof` and `twin` modes: `D/profiles/NAME.toml` in the first directory D of the search path "
+        "that holds one (the scenario's folder, `--aircraft-path`, `HARNESS_AIRCRAFT_PATH`, the package's `aircraft/`)",
     )
+    profile: dict[str, dict] = setting(
+        {}, doc="this agent's own overrides of its profile, `[agents.profile.<table>]` (e.g. `[agents.profile.gains]`): "
+        "as `profiles.*`, and over its type's",
+    )
+    flown_profile: Profile | None = setting(None, derived=True)  # its aircraft's profile with every override
 
     def cross_checks(self):
         if self.v_max_mps < self.v_min_mps:
             yield "v_max_mps", self.v_max_mps, f"a number >= v_min_mps ({self.v_min_mps:g}) (m/s)"
-        known = available_profiles()
-        if self.aircraft not in known:
-            yield "aircraft", self.aircraft, "one of " + ", ".join(f'"{k}"' for k in known)
 
 
 def default_of(table, name: str):
@@ -194,6 +200,11 @@ class Scenario:
     sensing: Sensing = setting(Sensing())
     law: Law = setting(Law())
     agents: tuple[Agent, ...] = setting(min_items=1, doc="")
+    profiles: dict[str, dict] = setting(
+        {}, doc="`[profiles.<aircraft>.<table>]`: overrides of that aircraft's profile for every agent flying it, "
+        "e.g. `[profiles.aerosonde.gains]` `roll_kp = 0.7`; any key of `harness reference profile` but `name` and `model`",
+    )
+    aircraft_profiles: dict | None = setting(None, derived=True)  # per aircraft type: its profile with [profiles.TYPE]
     sixdof: SixDof = setting(SixDof())
     environment: Environment = setting(Environment())
     blocked: BlockedRule = setting(BlockedRule())
@@ -266,6 +277,7 @@ def fleet_size_limit(n: int) -> str:
 # -- loading --------------------------------------------------------------
 
 def _parse_agents(raw: dict, problems: list[Problem]):
+    """(agents, the key path naming each agent's aircraft); agents is None when absent."""
     defaults = raw.pop("agent_defaults", {})
     if not isinstance(defaults, dict):
         problems.append(Problem("agent_defaults", defaults, "a table"))
@@ -278,37 +290,43 @@ def _parse_agents(raw: dict, problems: list[Problem]):
     defaults = {k: v for k, v in defaults.items() if k in ENVELOPE_KEYS}
     agents = raw.get("agents", ABSENT)
     if agents is ABSENT:
-        return None
+        return None, ()
     if not isinstance(agents, list) or not all(isinstance(a, dict) for a in agents) or not agents:
         problems.append(Problem("agents", agents, "one or more [[agents]] tables"))
-        return ()
+        return (), ()
     if len(agents) > MAX_AGENTS:
         problems.append(Problem("agents", f"{len(agents)} agents", fleet_size_limit(len(agents))))
-        return ()
+        return (), ()
     reported = set()
-    parsed = []
+    parsed, aircraft_keys = [], []
     for k, table in enumerate(agents):
         merged = {**defaults, **table}
+        # the profile overrides are checked against the agent's profile, once it is found
+        overrides = merged.pop("profile", {})
 
         def key_of(name, table=table, k=k):
             from_defaults = name in ENVELOPE_KEYS and name not in table and name in defaults
             return f"agent_defaults.{name}" if from_defaults else f"agents[{k}].{name}"
 
         before = len(problems)
-        agent = build(Agent, merged, "", problems, key_of=key_of)
+        agent = build(Agent, merged, "", problems, key_of=key_of, provided={"profile": overrides})
         # A bad value in [agent_defaults] is reported once, not once per agent.
         fresh = [p for p in problems[before:] if (p.key, repr(p.value)) not in reported]
         reported.update((p.key, repr(p.value)) for p in fresh)
         problems[before:] = fresh
         parsed.append(agent)
-    return tuple(parsed)
+        aircraft_keys.append(key_of("aircraft"))
+    return tuple(parsed), tuple(aircraft_keys)
 
 
-def parse_scenario(raw: dict, problems: list[Problem]) -> Scenario | None:
+def parse_scenario(raw: dict, problems: list[Problem], search_dirs=None, recorded=None) -> Scenario | None:
+    """Validate a scenario table; each agent's profile is found along ``search_dirs``
+    (default ``search_path()``), or taken from ``recorded`` (a summary's ``aircraft`` table)."""
     raw = dict(raw)
     before = len(problems)
-    agents = _parse_agents(raw, problems)
+    agents, aircraft_keys = _parse_agents(raw, problems)
     raw.pop("agents", None)
+    type_overrides = raw.pop("profiles", {})
     if agents is None:
         problems.append(Problem("agents", ABSENT, "one or more [[agents]] tables"))
     elif any(a is None for a in agents):
@@ -316,10 +334,15 @@ def parse_scenario(raw: dict, problems: list[Problem]) -> Scenario | None:
     # The agents merge [agent_defaults], so they are parsed above; the
     # generic builder checks every other table (and still reports its problems
     # when the agents had some).
-    scenario = build(Scenario, raw, "", problems, provided={"agents": agents or ()}, also_allowed=("agent_defaults",))
-    if agents is None or len(problems) > before:
+    scenario = build(
+        Scenario, raw, "", problems, provided={"agents": agents or (), "profiles": type_overrides}, also_allowed=("agent_defaults",)
+    )
+    if agents:
+        dirs = search_path() if search_dirs is None else tuple(search_dirs)
+        agents, by_type = resolve_fleet(agents, aircraft_keys, type_overrides, dirs, recorded, problems)
+    if agents is None or scenario is None or len(problems) > before:
         return None
-    return scenario
+    return replace(scenario, agents=agents, aircraft_profiles=by_type)
 
 
 def expand_encounter(raw: dict, problems: list[Problem]) -> None:
@@ -341,26 +364,32 @@ def expand_encounter(raw: dict, problems: list[Problem]) -> None:
     raw["agents"] = generate_agents(encounter, seed, problems=problems, **numbers)
 
 
-def scenario_from_table(raw: dict, source: str = "<table>", overrides=()) -> Scenario:
-    """Validate a scenario given as a table (a file, a generated encounter, a summary's copy)."""
+def scenario_from_table(raw: dict, source: str = "<table>", overrides=(), search_dirs=None, recorded=None) -> Scenario:
+    """Validate a scenario given as a table (a file, a generated encounter, a summary's copy);
+    its aircraft are found along ``search_dirs`` (default ``search_path()``) or in ``recorded``."""
     problems: list[Problem] = []
     raw = copy.deepcopy(raw)
     overridden = apply_overrides(raw, overrides, problems)
     if "encounter" in raw and not problems:
         expand_encounter(raw, problems)
-    scenario = parse_scenario(raw, problems) if not problems else None
+    scenario = parse_scenario(raw, problems, search_dirs, recorded) if not problems else None
     if problems or scenario is None:
         raise ConfigError(source, problems, overridden)
     return scenario
 
 
-def load_scenario(path, overrides=()) -> Scenario:
+def load_scenario(path, overrides=(), aircraft_path=()) -> Scenario:
     """Read, override and validate a scenario file; raise ConfigError listing every problem.
 
-    A ``summary.json`` is accepted too: it carries its fully resolved scenario."""
+    Profiles are found along ``search_path(the file's folder, aircraft_path)``. A
+    ``summary.json`` is accepted too: it carries its fully resolved scenario, and the
+    profiles its aircraft flew (which it flies again, wherever their files are now)."""
     raw = read_table(path, "scenario (.toml) or summary (.json)")
+    recorded = None
     if is_json(path):
+        recorded = raw.get("aircraft")
         raw = raw.get("scenario")
         if not isinstance(raw, dict):
             raise ConfigError(str(path), [Problem("scenario", ABSENT, 'a summary.json with a "scenario" table')])
-    return scenario_from_table(raw, str(path), overrides)
+    dirs = search_path(Path(path).resolve().parent, aircraft_path)
+    return scenario_from_table(raw, str(path), overrides, dirs, recorded)

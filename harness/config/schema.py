@@ -40,6 +40,7 @@ class Setting:
     max_items: int | None = None
     scale: str | None = None  # one of SCALES: multiplied by that scale in 6-DOF paper units
     rest: bool = False  # a dict field that takes every key the table does not declare
+    derived: bool = False  # filled by the loader (where a value came from), never read from or written to a file
 
 
 def setting(default=MISSING, **constraints):
@@ -255,7 +256,7 @@ def build(cls, table: dict, prefix: str, problems: list[Problem], key_of=None, p
     key_of = key_of or (lambda name: f"{prefix}.{name}" if prefix else name)
     provided = provided or {}
     hints = typing.get_type_hints(cls)
-    declared = [f for f in fields(cls) if f.init]
+    declared = [f for f in fields(cls) if f.init and not setting_of(f).derived]
     rest = next((f for f in declared if setting_of(f).rest), None)
     known = {f.name: f for f in declared if f.name not in provided and f is not rest}
     allowed = [f.name for f in declared if f is not rest] + list(also_allowed)
@@ -299,7 +300,7 @@ def to_table(instance) -> dict:
     out = {}
     for f in fields(instance):
         value = getattr(instance, f.name)
-        if value is None:
+        if value is None or setting_of(f).derived:
             continue
         if setting_of(f).rest:
             out.update({k: _plain(v) for k, v in value.items()})
@@ -323,6 +324,8 @@ def reference_rows(cls, prefix: str = ""):
     hints = typing.get_type_hints(cls)
     for f in fields(cls):
         s = setting_of(f)
+        if s.derived:
+            continue
         tp = hints[f.name]
         key = f"{prefix}{f.name}"
         args = typing.get_args(tp)

@@ -5,8 +5,10 @@ import sys
 import warnings
 from pathlib import Path
 
+from aircraft.jsbsim_fleet import SetupError
 from aircraft.linear_model import linearize
-from harness.config.profiles import PROFILE_DIR, Gains, available_profiles, load_profile, write_gains
+from harness.config.profiles import Gains, profile_argument, write_gains
+from harness.config.search import search_path
 from harness.config.schema import ABSENT, ConfigError, Problem
 from harness.gains.analysis import analyse, design_points
 from harness.gains.design import DesignError, design_gains
@@ -34,21 +36,39 @@ def _gain_overrides(items) -> dict:
     return overrides
 
 
-def gains_command(aircraft: str, sets, write: bool, out: Path, progress=None) -> int:
-    if aircraft not in available_profiles():
-        raise ConfigError("harness gains", [Problem("AIRCRAFT", aircraft, f"one of {', '.join(available_profiles())}")])
-    profile = load_profile(aircraft)
-    path = PROFILE_DIR / f"{profile.name}.toml"
+def _trim_failure(profile, exc: SetupError) -> Problem:
+    """A design point the model cannot be trimmed at, named by the profile keys that set it."""
+    if exc.speed_mps is None:  # not a trim: a model without the properties the harness needs
+        return Problem("model.jsbsim_name", profile.model.jsbsim_name, f"aircraft {profile.name}: {exc.cause}", note=True)
+    e = profile.envelope
+    keys = [k for k in ("v_min_mps", "cruise_mps", "v_max_mps") if getattr(e, k) == exc.speed_mps]
+    key = f"envelope.{keys[0]}" if keys else "envelope"
+    said = f'JSBSim\'s trim says "{exc.complaint}"' if exc.complaint else "JSBSim's trim did not converge (it gave no reason)"
+    return Problem(
+        key, exc.speed_mps,
+        f"aircraft {profile.name} does not trim at {exc.speed_mps:g} m/s and {exc.altitude_m:g} m (defaults.altitude_m), "
+        f"so its loops cannot be judged there: {said}; choose a speed band and altitude its model trims at",
+        note=True,
+    )
+
+
+def gains_command(aircraft: str, sets, write: bool, out: Path, progress=None, aircraft_path=()) -> int:
+    """``aircraft``: a profile name on the search path (the working directory, ``aircraft_path``,
+    HARNESS_AIRCRAFT_PATH, the package's) or a profile file."""
+    profile = profile_argument(aircraft, search_path(Path.cwd(), aircraft_path))
+    path = profile.source_file
     overrides = _gain_overrides(sets)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # python-control's notes on discrete-time margins and unused signals
         cruise = design_points(profile)[1]
         try:
             design = design_gains(linearize(profile.jsbsim_model(), cruise), profile.design, profile.gains.pitch_max_deg)
+            gains = dataclasses.replace(design.gains if write else profile.gains, **overrides)
+            analysis = analyse(profile, profile.autopilot_gains(gains), progress=progress)
         except DesignError as exc:
             raise ConfigError(str(path), [Problem(f"design.{exc.key}", exc.value, exc.expected)]) from None
-        gains = dataclasses.replace(design.gains if write else profile.gains, **overrides)
-        analysis = analyse(profile, profile.autopilot_gains(gains), progress=progress)
+        except SetupError as exc:
+            raise ConfigError(str(path), [_trim_failure(profile, exc)]) from None
     analysis = dataclasses.replace(analysis, profile=dataclasses.replace(profile, gains=gains))  # the report shows what was judged
     print(render(analysis, design))
     report = write_report(analysis, design, Path(out) / profile.name)

@@ -4,6 +4,7 @@ from dataclasses import fields
 
 import numpy as np
 
+from harness.config.profiles import ProfileRecord
 from harness.config.schema import to_table
 from harness.results.expect import evaluate
 from harness.results.summary import (
@@ -108,6 +109,7 @@ def build_summary(setup, runs: list) -> Summary:
         expect=evaluate(flown.expect.for_world(head.kind), result),
         scenario=to_table(setup.scenario),
         flown_scenario=to_table(flown) if setup.mode != "unicycle" else None,
+        aircraft={t: ProfileRecord.of(p) for t, p in setup.scenario.aircraft_profiles.items()} if setup.mode != "unicycle" else None,
         scaling=setup.scaling,
         twin=twin,
     )

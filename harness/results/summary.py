@@ -9,10 +9,11 @@ in seconds from the start of the run (``tick / tick_rate_hz``).
 
 from dataclasses import dataclass, fields
 
+from harness.config.profiles import ProfileRecord
 from harness.config.scaling import Scaling
 from harness.results.records import flattened, from_json, optional, to_json
 
-SCHEMA = "deconfliction-harness/summary/2"
+SCHEMA = "deconfliction-harness/summary/3"  # 3: `aircraft`, the profiles flown (and `profiles`/`profile` overrides in `scenario`)
 
 
 @dataclass(frozen=True)
@@ -201,6 +202,9 @@ class Summary:
     expect: ExpectResult
     scenario: dict  # the fully resolved scenario, as written (rerun it: harness run summary.json)
     flown_scenario: dict | None = optional()  # 6-DOF: in SI units, as the aircraft flew it
+    # 6-DOF: per aircraft type, its profile file and model and the full profile flown (with the
+    # scenario's [profiles.TYPE] overrides; an agent's own are in `scenario`): a rerun flies these
+    aircraft: dict[str, ProfileRecord] | None = optional()
     scaling: Scaling | None = optional()
     twin: Twin | None = optional()
 

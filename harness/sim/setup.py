@@ -16,7 +16,7 @@ from controllers.deconfliction import AvoidanceParams, DeconflictionParams
 from controllers.envelope import lateral_accel_max_mps2
 from controllers.navigation import NavigationGains
 from controllers.sensing import SensorErrors, SensorParams
-from harness.config.profiles import Profile, load_profile
+from harness.config.profiles import Profile
 from harness.config.scaling import Scaling, cruise_altitude_m, physical_scenario, scaling_of
 from harness.config.scenario import MODES, Scenario
 from harness.config.schema import ConfigError, Problem
@@ -130,7 +130,7 @@ class RunSetup:
     sensor_errors: SensorErrors
     latency_steps: int  # the law acts on measurements this many sensor samples old
     altitude_m: float  # the aircraft's one altitude; 0 in a unicycle run
-    profiles: tuple[Profile, ...] | None  # per agent, when aircraft fly
+    profiles: tuple[Profile, ...] | None  # per agent, when aircraft fly: its profile with the scenario's overrides
     turbulence_seeds: np.ndarray  # per aircraft
 
     @property
@@ -202,7 +202,7 @@ def prepare_run(scenario: Scenario, mode: str = "unicycle", source: str = "", ov
         sensor_errors=errors,
         latency_steps=round(sensing.latency_s * sensing.rate_hz),
         altitude_m=cruise_altitude_m(flown) if aircraft else 0.0,
-        profiles=tuple(load_profile(a.aircraft) for a in flown.agents) if aircraft else None,
+        profiles=tuple(a.flown_profile for a in flown.agents) if aircraft else None,
         # turbulence seeds, one per aircraft (JSBSim seeds every instance with 0 unless told)
         turbulence_seeds=np.random.default_rng(flown.seed).integers(1, 2**31 - 1, size=agents.n),
     )
