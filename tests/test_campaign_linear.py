@@ -1,6 +1,7 @@
 """Linear figures in campaigns: each distinct gain set analysed once, its figures beside the separation figures."""
 
 import csv
+import dataclasses
 import json
 import math
 import warnings
@@ -18,8 +19,9 @@ from harness.gains.analysis import analyse
 from conftest import CROSSING, SCENARIOS, cli
 
 HEAD_ON = SCENARIOS / "encounters" / "head_on.toml"
-# two distinct gain sets: the two aircraft's profiles
-AIRCRAFT = ("aerosonde", "c172p")
+# two distinct gain sets: the Aerosonde's designed roll gain, and twice it
+ROLL_KP = (0.6155, 1.231)
+KEY = "profiles.aerosonde.gains.roll_kp"
 
 
 def _csv(path):
@@ -27,9 +29,9 @@ def _csv(path):
         return list(csv.DictReader(fh))
 
 
-def _sweep(tmp_path, mode="6dof", base=HEAD_ON, grid='"agent_defaults.aircraft" = ["aerosonde", "c172p"]'):
+def _sweep(tmp_path, mode="6dof", base=HEAD_ON, grid=f'"{KEY}" = [{ROLL_KP[0]}, {ROLL_KP[1]}]'):
     path = tmp_path / f"gains_{mode}.toml"
-    # 10 paper time units: 20 s for the Aerosondes, 27 s for the Cessnas, enough to fly and short enough for CI
+    # 10 paper time units, 20 s for the Aerosondes: short for CI; the figures tested here do not need the encounter
     path.write_text(f'name = "gains_{mode}"\nbase = "{base}"\nmode = "{mode}"\nseeds = 2\nset = ["simulation.duration_s=10"]\n[grid]\n{grid}\n')
     return path
 
@@ -69,14 +71,15 @@ def test_each_distinct_gain_set_is_analysed_once_and_stored(campaign_dirs):
 
 
 def test_the_figures_are_those_of_the_analysis_itself(campaign_dirs):
-    rows = {r["agent_defaults.aircraft"]: r for r in _csv(campaign_dirs["one"] / "results.csv")}
-    for name in AIRCRAFT:
-        profile = load_profile(name)
+    rows = {float(r[KEY]): r for r in _csv(campaign_dirs["one"] / "results.csv")}
+    for roll_kp in ROLL_KP:
+        designed = load_profile("aerosonde")
+        profile = dataclasses.replace(designed, gains=dataclasses.replace(designed.gains, roll_kp=roll_kp))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             analysis = analyse(profile)
         loops = [lp for p in analysis.points for lp in p.loops]
-        row = rows[name]
+        row = rows[roll_kp]
         # through the CSV's repr: the same float, bit for bit
         assert float(row["linear_phase_margin_deg"]) == min(lp.margins.phase_margin_deg for lp in loops)
         assert float(row["linear_gain_margin_db"]) == min(min(lp.margins.gain_margin_db, -lp.margins.lower_gain_margin_db) for lp in loops)
@@ -118,11 +121,11 @@ def test_a_repeated_campaign_reads_what_is_stored_and_redoes_what_is_not_whole(c
     again = linear.linear_figures(campaign, out, LocalExecutor(1), lambda *c: calls.append(c))
     assert again.computed == 0 and calls == [(2, 2, 0)]
     # a stored file cut short (or of another shape) is analysed again, and gives the same figures
-    aerosonde = next(name for name, text in stored.items() if json.loads(text)["profile"] == "aerosonde")
-    (out / linear.LINEAR_DIR / aerosonde).write_text(stored[aerosonde][:100])
+    designed = next(name for name, text in stored.items() if json.loads(text)["gains"]["roll_kp"] == ROLL_KP[0])
+    (out / linear.LINEAR_DIR / designed).write_text(stored[designed][:100])
     redone = linear.linear_figures(campaign, out, LocalExecutor(1))
     assert redone.computed == 1
-    assert (out / linear.LINEAR_DIR / aerosonde).read_text() == stored[aerosonde]
+    assert (out / linear.LINEAR_DIR / designed).read_text() == stored[designed]
     assert redone.columns == again.columns
 
 

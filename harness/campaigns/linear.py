@@ -217,10 +217,12 @@ class Fleet:
 
 def fleet_of(campaign: Campaign, point: int) -> Fleet:
     from harness.config.scenario import scenario_from_table
+    from harness.config.search import search_path
     from harness.sim.setup import prepare_run
 
     spec = campaign.spec(point * campaign.seeds)
-    scenario = scenario_from_table(campaign.base_table, str(campaign.base), spec.overrides)
+    dirs = search_path(campaign.base.parent, campaign.aircraft_path)  # as its runs find their aircraft
+    scenario = scenario_from_table(campaign.base_table, str(campaign.base), spec.overrides, dirs)
     setup = prepare_run(scenario, campaign.mode, str(campaign.base), spec.overrides)
     return Fleet(tuple(gain_set_key(p) for p in setup.profiles), setup.profiles, float(setup.law.navigation.K_per_s))
 
@@ -380,7 +382,8 @@ def write_plot(campaign: Campaign, points, rows, out_dir: Path, plt) -> str:
             kind = "no run completed" if not completed else ("intrusion" if p["runs_with_intrusion"] else "no intrusion")
             style = {"no intrusion": dict(color="tab:blue", marker="o"), "intrusion": dict(color="tab:red", marker="o"),
                      "no run completed": dict(color="0.4", marker="x")}[kind]
-            ax.scatter([x], [margin], s=36, label=None if shown[kind] else kind, **style)
+            legend = "no run completed (margin until they ended)" if kind == "no run completed" else kind
+            ax.scatter([x], [margin], s=36, label=None if shown[kind] else legend, **style)
             shown[kind] = True
             if label and campaign.keys:
                 ax.annotate(", ".join(cell(p.get(k)) for k in campaign.keys), (x, margin), xytext=(4, 3), textcoords="offset points", fontsize=6)
