@@ -53,6 +53,7 @@ class Setting:
     max_items: int | None = None
     scale: str | None = None  # one of SCALES: multiplied by that scale in 6-DOF paper units
     rest: bool = False  # a field that takes every key the table does not declare
+    derived: bool = False  # filled by the loader (where a value came from), never read from or written to a file
 
     def __post_init__(self):
         if self.scale is not None and self.scale not in SCALES:

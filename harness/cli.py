@@ -16,7 +16,7 @@ import threading
 import time
 from pathlib import Path
 
-from harness.airframes.command import add_parser as add_aircraft_parser
+from harness.airframes.arguments import add_parser as add_aircraft_parser
 from harness.campaigns import baseline
 from harness.config.schema import ABSENT, ConfigError, Problem
 from harness.output.progress import campaign_progress, progress_printer
@@ -78,9 +78,10 @@ def cmd_run(args) -> int:
     from harness.results.convergence import render_step_check
     from harness.results.timeseries import FILE_NAME, ParquetSink
     from harness.run import check_step, fly, record_every_ticks
+    from harness.config.search import extra_dirs
     from harness.sim.setup import prepare_run
 
-    scenario = load_scenario(args.scenario, args.set)
+    scenario = load_scenario(args.scenario, args.set, extra_dirs(args.aircraft_path))
     setup = prepare_run(scenario, args.mode, str(args.scenario), args.set)
     record = not args.no_record
     if record:
@@ -122,23 +123,27 @@ def _interrupted_run(folder, exc: Interrupted) -> int:
 
 
 def cmd_check(args) -> int:
+    from harness.config.fleet import describe_fleet
     from harness.config.scenario import load_scenario
+    from harness.config.search import extra_dirs
     from harness.sim.setup import prepare_run
 
-    scenario = load_scenario(args.scenario, args.set)
+    scenario = load_scenario(args.scenario, args.set, extra_dirs(args.aircraft_path))
     setup = prepare_run(scenario, args.mode, str(args.scenario), args.set)
     flown = setup.flown
     how = "" if args.mode == "unicycle" else f"; flown for {flown.simulation.duration_s:g} s by {', '.join(sorted(set(setup.agents.aircraft)))}"
     print(printable(f"{args.scenario}: ok for {args.mode} ({len(scenario.agents)} agents, {scenario.simulation.duration_s:g} s, law {scenario.law.kind}{how})"))
+    for line in describe_fleet(scenario):
+        print(printable(f"  {line}"))
     return EXIT_OK
 
 
 def cmd_reference(args) -> int:
-    from harness.config.reference import law_command, scenario_reference, sweep_reference
+    from harness.config.reference import law_command, profile_reference, scenario_reference, sweep_reference
 
     if args.law is not None or args.what == "laws":
         return law_command(args.law or "")
-    print(scenario_reference() if args.what == "scenario" else sweep_reference())
+    print({"scenario": scenario_reference, "sweep": sweep_reference, "profile": profile_reference}[args.what]())
     return EXIT_OK
 
 
@@ -260,7 +265,10 @@ def cmd_bench(args) -> int:
 def cmd_gains(args) -> int:
     from harness.gains.command import gains_command
 
-    return gains_command(args.aircraft, args.set or [], args.write, Path(args.out), progress_printer(f"gains {args.aircraft}"))
+    from harness.config.search import extra_dirs
+
+    dirs = extra_dirs(args.aircraft_path)
+    return gains_command(args.aircraft, args.set or [], args.write, Path(args.out), progress_printer(f"gains {args.aircraft}"), dirs)
 
 
 def cmd_sweep(args) -> int:
@@ -269,12 +277,17 @@ def cmd_sweep(args) -> int:
     from harness.campaigns.runner import run_campaign
     from harness.campaigns.sweep import load_sweep
 
-    campaign = load_sweep(args.file)
+    from harness.config.search import extra_dirs
+
+    campaign = load_sweep(args.file, extra_dirs(args.aircraft_path))
     out_dir = Path(args.out) / campaign.name
     executor = executor_for(args.workers, args.scheduler)
     with interrupts():  # the executor stops its workers with further signals ignored
         try:
-            rows, ran = run_campaign(campaign, out_dir, executor, progress=campaign_progress(f"sweep {campaign.name}"))
+            rows, ran = run_campaign(
+                campaign, out_dir, executor, progress=campaign_progress(f"sweep {campaign.name}"),
+                linear_progress=campaign_progress(f"sweep {campaign.name}: linear figures", unit="gain sets"),
+            )
         except (Interrupted, CampaignAborted) as exc:
             done = len(list((out_dir / "runs").glob("*.json")))
             why = f"stopped: {exc}" if isinstance(exc, CampaignAborted) else "interrupted"
@@ -289,6 +302,13 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"harness {_version()}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
+    def aircraft_path_arg(p):
+        p.add_argument(
+            "--aircraft-path", action="append", default=[], metavar="DIR",
+            help="also search DIR for profiles (DIR/profiles/NAME.toml) and JSBSim models (DIR/models/aircraft/MODEL/), "
+            "after the scenario's own folder and before HARNESS_AIRCRAFT_PATH and the package's (repeatable)",
+        )
+
     def scenario_args(p):
         p.add_argument("scenario", help="scenario file (.toml), or a run's summary.json")
         p.add_argument(
@@ -296,6 +316,7 @@ def make_parser() -> argparse.ArgumentParser:
             help="override a scenario key by its path in the file, e.g. law.K_per_s=0.8 or agents[1].v_min_mps=1.0 (repeatable)",
         )
         p.add_argument("--mode", choices=MODES, default="unicycle", help="unicycle (the paper's model), 6dof (JSBSim aircraft) or twin (both, compared); default unicycle")
+        aircraft_path_arg(p)
 
     run = sub.add_parser("run", help="fly a scenario and write OUT/<name>/summary.json, timeseries.parquet and recording.rrd")
     scenario_args(run)
@@ -339,10 +360,11 @@ def make_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=cmd_bench)
 
     gains = sub.add_parser("gains", help="linearize an aircraft, check (or design) its inner-loop gains, write a report")
-    gains.add_argument("aircraft", metavar="AIRCRAFT", help="aircraft profile name (aircraft/profiles/NAME.toml)")
+    gains.add_argument("aircraft", metavar="AIRCRAFT", help="aircraft profile: a name on the search path (DIR/profiles/NAME.toml), or a profile file")
     gains.add_argument("--write", action="store_true", help="design the gains from the profile's [design] targets and, if they pass, store them in the profile")
     gains.add_argument("--set", action="append", metavar="NAME=VALUE", help="try a changed gain (repeatable), e.g. --set roll_kp=0.3")
     gains.add_argument("--out", default="runs/gains", help="report directory (default runs/gains; the report goes in OUT/AIRCRAFT/)")
+    aircraft_path_arg(gains)
     gains.set_defaults(func=cmd_gains)
 
     sweep = sub.add_parser("sweep", help="run a campaign (grid or random design x seeds) and tabulate it")
@@ -350,14 +372,15 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
     sweep.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask distributed scheduler instead, e.g. tcp://10.0.0.1:8786")
     sweep.add_argument("--out", default="runs", help="output directory (default runs/; the campaign goes in OUT/<name>/)")
+    aircraft_path_arg(sweep)
     sweep.set_defaults(func=cmd_sweep)
 
-    baseline.add_parser(sub)
+    baseline.add_parser(sub, aircraft_path_arg)
 
     add_aircraft_parser(sub)
 
     ref = sub.add_parser("reference", help="print a file reference (Markdown), generated from the schema")
-    ref.add_argument("what", nargs="?", choices=("scenario", "sweep", "laws"), default="scenario", help="which file (default: scenario), or the installed laws")
+    ref.add_argument("what", nargs="?", choices=("scenario", "sweep", "profile", "laws"), default="scenario", help="which file (default: scenario), or the installed laws")
     ref.add_argument("--law", nargs="?", const="", metavar="NAME", help="one law's own [law] keys (NAME: installed, or package.module:function); without NAME, the installed laws")
     ref.set_defaults(func=cmd_reference)
 

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from aircraft.jsbsim_fleet import SetupError
 from aircraft.linear_model import linearize
+from harness.airframes.arguments import DEFAULT_ALTITUDE_M, DEFAULT_SPEEDS
 from harness.airframes.models import SEARCH_PATH_ENV, bundled_models, find_model
 from harness.airframes.profile_file import profile_of, render_profile, write_profile
 from harness.airframes.propose import PITCH_MAX_DEG, NoUsableBand, propose
@@ -35,44 +36,14 @@ from harness.gains.analysis import LAW_SEPARATION, GainAnalysis, analyse, design
 from harness.gains.design import DesignError, design_gains
 from harness.gains.report import md_table, render, write_report
 from harness.output.files import write_text_atomic
-from harness.output.progress import progress_printer
 from harness.output.tables import cell, text_table
 
 EXIT_OK, EXIT_FAILED = 0, 1
-DEFAULT_SPEEDS = "5:400:5"
-DEFAULT_ALTITUDE_M = 1000.0  # the shipped profiles' altitude
 MAX_ALTITUDE_M = 30000.0  # sixdof.altitude_m's bound
 MAX_SPEED_MPS = 2000.0
 MAX_TRIMS = 2000
 SETTABLE = ("description", "envelope", "limits", "design", "defaults")
 RETRY_FACTOR = 0.7  # a suggested bandwidth is this fraction of the failing one (a separation, its inverse)
-
-
-def add_parser(sub) -> None:
-    aircraft = sub.add_parser("aircraft", help="bring in a JSBSim model: trim scan, proposed profile, designed and checked gains")
-    actions = aircraft.add_subparsers(dest="aircraft_command", parser_class=type(aircraft), metavar="ACTION", required=True)
-    new = actions.add_parser(
-        "new", help="scan where MODEL trims, propose its envelope, design and check its gains, write OUT/profiles/NAME.toml if they pass",
-    )
-    new.add_argument("model", metavar="MODEL", help="JSBSim model name: on the aircraft search path (--aircraft-path, $HARNESS_AIRCRAFT_PATH) or bundled with JSBSim")
-    new.add_argument("--out", default=".", metavar="DIR", help="writes DIR/profiles/NAME.toml and the gains report in DIR/gains/NAME/ (default: .)")
-    new.add_argument("--altitude", type=float, default=DEFAULT_ALTITUDE_M, metavar="M", help=f"altitude of the scan and the design points, m (default {DEFAULT_ALTITUDE_M:g})")
-    new.add_argument("--aircraft-path", action="append", default=[], metavar="DIR", help="a search directory holding models/aircraft/MODEL/MODEL.xml (repeatable; searched first)")
-    new.add_argument("--name", metavar="NAME", help="profile name (default: MODEL)")
-    new.add_argument("--speeds", default=DEFAULT_SPEEDS, metavar="LO:HI:STEP", help=f"airspeeds scanned, m/s (default {DEFAULT_SPEEDS})")
-    new.add_argument(
-        "--set", action="append", default=[], metavar="KEY=VALUE",
-        help="replace a proposed value by its key in the profile, e.g. design.roll_bandwidth_rad_s=2 or defaults.collision_radius_m=300 (repeatable)",
-    )
-    new.add_argument("--force", action="store_true", help="replace an existing OUT/profiles/NAME.toml")
-    new.set_defaults(func=cmd_aircraft_new)
-
-
-def cmd_aircraft_new(args) -> int:
-    return aircraft_new(
-        args.model, Path(args.out), args.altitude, args.aircraft_path, args.name, args.speeds, args.set, args.force,
-        progress_of=progress_printer,
-    )
 
 
 def _speeds(text: str, problems: list) -> tuple[float, ...]:

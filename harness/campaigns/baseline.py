@@ -55,32 +55,32 @@ def _cases(cases) -> list[Case]:
     return list(cases) if cases is not None else suite_cases(SCENARIO_DIR)
 
 
-def _tasks(cases, overrides, step: bool):
+def _tasks(cases, overrides, step: bool, aircraft_path=()):
     tasks = []
     for case in cases:
         spec = RunSpec(len(tasks), len(tasks), 0, (("scenario", case.scenario), ("mode", case.mode)), tuple(overrides))
-        tasks.append((spec, (str(case.path), case.mode, tuple(overrides), step)))
+        tasks.append((spec, (str(case.path), case.mode, tuple(overrides), step, tuple(aircraft_path))))
     return tasks
 
 
-def validate(cases, overrides) -> None:
+def validate(cases, overrides, aircraft_path=()) -> None:
     """Every case with the overrides, as a run would load it: bad input shows before any flight."""
     from harness.sim.setup import prepare_run
 
     for case in cases:
-        prepare_run(load_scenario(case.path, overrides), case.mode, str(case.path), overrides)
+        prepare_run(load_scenario(case.path, overrides, aircraft_path), case.mode, str(case.path), overrides)
 
 
-def measure_one(base: str, mode: str, overrides: tuple[str, ...], step: bool = False) -> dict:
+def measure_one(base: str, mode: str, overrides: tuple[str, ...], step: bool = False, aircraft_path: tuple[str, ...] = ()) -> dict:
     """One case flown (:func:`run_one`): what a baseline records, and the wall time, which it does not."""
     started = time.monotonic()
-    row = run_one(base, mode, overrides, step)
+    row = run_one(base, mode, overrides, step, aircraft_path)
     return {k: row[k] for k in RECORDED if k in row} | {"wall_s": time.monotonic() - started}
 
 
-def fly_all(executor, cases=None, overrides=(), progress=None, step: bool = False) -> dict:
+def fly_all(executor, cases=None, overrides=(), progress=None, step: bool = False, aircraft_path=()) -> dict:
     """{scenario: {mode: measurement}} for ``cases`` (default: the shipped scenarios in both worlds)."""
-    tasks = _tasks(_cases(cases), overrides, step)
+    tasks = _tasks(_cases(cases), overrides, step, aircraft_path)
     out: dict = {}
     done = failed = 0
     for spec, row in executor.run(tasks, measure_one):
@@ -257,7 +257,7 @@ def check_case(case: Case, scenario_dir: Path, baseline_dir: Path, overrides=())
 
 # -- the command ------------------------------------------------------------
 
-def add_parser(sub) -> None:
+def add_parser(sub, aircraft_path_arg) -> None:
     """``harness baseline {update,check}``."""
     import os
 
@@ -275,11 +275,13 @@ def add_parser(sub) -> None:
     base.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
     base.add_argument("--check-step", action="store_true", help="check: also fly each at twice the rates and fail where a scenario recorded as converged no longer is")
     base.add_argument("--junit", metavar="FILE", help="check: also write the verdicts as JUnit XML (one test case per scenario and mode) to FILE")
+    aircraft_path_arg(base)
     base.set_defaults(func=baseline_command)
 
 
 def baseline_command(args) -> int:
     from harness.campaigns.executors import LocalExecutor
+    from harness.config.search import extra_dirs
     from harness.output.progress import campaign_progress
     from harness.output.text import printable
 
@@ -293,14 +295,15 @@ def baseline_command(args) -> int:
         raise ConfigError("--junit", [Problem("", args.junit, "only with check: update records, it judges nothing")])
     if args.junit and Path(args.junit).is_dir():
         raise ConfigError("--junit", [Problem("", args.junit, "a file to write, not a folder")])
+    aircraft_path = tuple(str(d) for d in extra_dirs(args.aircraft_path))
     cases = suite_cases(scenario_dir, args.mode, args.scenario)
-    validate(cases, overrides)
+    validate(cases, overrides, aircraft_path)
     names = sorted({c.scenario for c in cases})
     recorded = read_baselines(baseline_dir, names)  # a damaged file is bad input, before anything flies
     executor = LocalExecutor(args.workers)
-    measured = fly_all(executor, cases, overrides, progress=campaign_progress(f"baseline {args.action}"), step=update or args.check_step)
+    measured = fly_all(executor, cases, overrides, progress=campaign_progress(f"baseline {args.action}"), step=update or args.check_step, aircraft_path=aircraft_path)
     if update:
-        return _record(cases, measured, recorded, baseline_dir, printable)
+        return _record(cases, measured, recorded, baseline_dir, printable, aircraft_path)
     wanted = {(c.scenario, c.mode) for c in cases}
     baselines = {n: {m: r for m, r in modes.items() if (n, m) in wanted} for n, modes in recorded.items()}
     verdicts = compare(baselines, measured, record_hint=lambda n, m: record_command(scenario_dir, baseline_dir, n, m))
@@ -316,7 +319,7 @@ def baseline_command(args) -> int:
     return 0 if not failed else 1
 
 
-def _record(cases, measured, recorded, baseline_dir: Path, printable) -> int:
+def _record(cases, measured, recorded, baseline_dir: Path, printable, aircraft_path=()) -> int:
     """Write the baselines of the runs that completed; say which did not (exit 1), and where a
     scenario's own [expect] does not hold (the check will fail until it does)."""
     complete = {n: {m: r for m, r in modes.items() if r.get("status") == "completed"} for n, modes in measured.items()}
@@ -327,7 +330,7 @@ def _record(cases, measured, recorded, baseline_dir: Path, printable) -> int:
             elif r.get("expect_passed") is False:
                 print(printable(f"{name} {mode}: recorded, but its own [expect] does not hold: the check fails until it does"))
     # worlds recorded before and not flown now stay, while the scenario is still checked in them
-    declared = {c.scenario: load_scenario(c.path).expect.modes or MODES for c in cases}
+    declared = {c.scenario: load_scenario(c.path, (), aircraft_path).expect.modes or MODES for c in cases}
     kept = {n: {m: r for m, r in recorded.get(n, {}).items() if m in declared[n] and m not in complete[n]} for n in complete}
     for path in write_baselines({n: m for n, m in complete.items() if m}, baseline_dir, kept):
         print(f"wrote {printable(path)}")

@@ -1,7 +1,8 @@
 """Where a campaign's runs execute: this process, local worker processes, or a Dask cluster.
 
-Every executor runs the same function, :func:`run_one`, so the numbers do
-not depend on where a run flew. Local workers stop when the campaign does:
+Every executor runs the same function, :func:`run_one` (or, for the linear
+figures of a campaign's gain sets, the function it is given), so the numbers
+do not depend on where a run flew. Local workers stop when the campaign does:
 an interrupt kills them at once (their unfinished runs are redone on
 resume), and a worker whose parent has died exits by itself.
 """
@@ -26,16 +27,16 @@ class CampaignAborted(Exception):
     """The machinery under a campaign broke (a worker process died, the cluster went away)."""
 
 
-def run_one(base: str, mode: str, overrides: tuple[str, ...], check_step: bool = False) -> dict:
-    """Fly one run (and with ``check_step`` again at twice its rates); never raises for a
-    bad run: its row says what went wrong."""
+def run_one(base: str, mode: str, overrides: tuple[str, ...], check_step: bool = False, aircraft_path: tuple[str, ...] = ()) -> dict:
+    """Fly one run (and with ``check_step`` again at twice its rates), its aircraft found with
+    ``aircraft_path`` (``--aircraft-path``); never raises for a bad run: its row says what went wrong."""
     from harness.campaigns.rows import headline_row
     from harness.config.scenario import load_scenario
     from harness.run import check_step as step_check
     from harness.run import fly, prepare_run
 
     try:
-        setup = prepare_run(load_scenario(base, overrides), mode, base, overrides)
+        setup = prepare_run(load_scenario(base, overrides, aircraft_path), mode, base, overrides)
         summary = fly(setup)
         row = headline_row(summary)
         if check_step:
@@ -70,10 +71,8 @@ class LocalExecutor:
             raise ConfigError("--workers", [Problem("", workers, "a number of processes >= 1")])
         self.workers = workers
 
-    def run(self, tasks, fn=None):
-        """Yield ``(spec, row)`` as runs finish; ``tasks`` is an iterable of (spec, args) for
-        ``fn`` (default :func:`run_one`; another must be a module-level function, which a worker imports)."""
-        fn = fn or run_one
+    def run(self, tasks, fn=run_one):
+        """Yield ``(spec, fn(*args))`` as tasks finish; ``tasks`` is an iterable of (spec, args)."""
         if self.workers == 1:
             for spec, args in tasks:
                 yield spec, fn(*args)
@@ -150,11 +149,17 @@ class DaskExecutor:
             socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
         except OSError as exc:
             raise ConfigError("--scheduler", [Problem("", address, f"a reachable Dask scheduler (nothing answered within {CONNECT_TIMEOUT_S:g} s: {exc})")]) from None
+        self.address, self._url = address, f"{scheme}://{host}:{port}"
+        self.client = self._connect()
+
+    def _connect(self):
+        from distributed import Client
+
         outcome = {}
 
         def connect():
             try:
-                outcome["client"] = Client(f"{scheme}://{host}:{port}", timeout=f"{HANDSHAKE_TIMEOUT_S:g}s")
+                outcome["client"] = Client(self._url, timeout=f"{HANDSHAKE_TIMEOUT_S:g}s")
             except BaseException as exc:  # noqa: BLE001 - whatever it is, the address is not a usable scheduler
                 outcome["error"] = exc
 
@@ -164,15 +169,16 @@ class DaskExecutor:
         if "client" not in outcome:
             why = outcome.get("error")
             detail = f"{type(why).__name__}: {why}" if why is not None else f"no handshake within {HANDSHAKE_TIMEOUT_S + 2:g} s"
-            raise ConfigError("--scheduler", [Problem("", address, f"a Dask scheduler (something listens there, but it did not answer as one: {detail})")])
-        self.client = outcome["client"]
+            raise ConfigError("--scheduler", [Problem("", self.address, f"a Dask scheduler (something listens there, but it did not answer as one: {detail})")])
+        return outcome["client"]
 
-    def run(self, tasks, fn=None):
+    def run(self, tasks, fn=run_one):
         from distributed import as_completed
 
-        fn = fn or run_one
+        if self.client is None:  # a campaign's second pass (its runs after its gain sets' linear figures)
+            self.client = self._connect()
         tag = uuid.uuid4().hex[:8]  # task keys unique to this campaign pass on a shared cluster
-        futures = {self.client.submit(fn, *args, pure=False, key=f"run-{spec.index}-{tag}"): spec for spec, args in tasks}
+        futures = {self.client.submit(fn, *args, pure=False, key=f"{fn.__name__}-{getattr(spec, 'index', spec)}-{tag}"): spec for spec, args in tasks}
         try:
             for future in as_completed(futures):
                 try:
@@ -183,6 +189,7 @@ class DaskExecutor:
         finally:
             self.client.cancel(list(futures))
             self.client.close()
+            self.client = None
 
 
 def executor_for(workers: int, scheduler: str | None):

@@ -1,9 +1,10 @@
-"""The file references (scenario, sweep, the laws), generated from the schema declarations."""
+"""The file references (scenario, sweep, aircraft profile, the laws), generated from the schema declarations."""
 
 from dataclasses import fields
 
 from harness.config.encounters import Encounter
 from harness.config.laws import GROUP, installed_laws, resolve_law
+from harness.config.profiles import Profile
 from harness.config.scenario import ENVELOPE_KEYS, Law, Scenario
 from harness.config.schema import reference_rows
 from harness.config.sweepfile import RandomDesign, SweepFile
@@ -20,8 +21,10 @@ def _row(key, default, allowed, scale, doc) -> str:
 
 
 def scenario_reference() -> str:
+    rows = list(reference_rows(Scenario))
+    last_agent_key = max(k for k, row in enumerate(rows) if row[0].startswith("agents[]."))
     lines = list(HEADER)
-    for key, default, allowed, scale, doc in reference_rows(Scenario):
+    for k, (key, default, allowed, scale, doc) in enumerate(rows):
         if key == "law.kind":
             allowed = "an installed law's name, or `package.module:function`"
         if key == "law.*":  # the chosen law's own keys: the default law's, in full
@@ -31,7 +34,7 @@ def scenario_reference() -> str:
             lines.extend(_row(*row) for row in reference_rows(type(own), "law."))
             continue
         lines.append(_row(key, default, allowed, scale, doc))
-        if key == f"agents[].{ENVELOPE_KEYS[-1]}":
+        if k == last_agent_key:
             keys = ", ".join(f"`{k}`" for k in ENVELOPE_KEYS)
             lines.append(f"| `agent_defaults.*` | | {keys} | | the same envelope keys, once for all agents; an agent's own value wins |")
             for row in reference_rows(Encounter, "encounter."):
@@ -43,6 +46,13 @@ def sweep_reference() -> str:
     lines = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
     rows = [r for r in reference_rows(SweepFile) if not r[0].startswith("random.")] + list(reference_rows(RandomDesign, "random."))
     for key, default, allowed, _, doc in rows:
+        lines.append(f"| `{key}` | {_esc(default)} | {_esc(allowed)} | {_esc(doc)} |")
+    return "\n".join(lines)
+
+
+def profile_reference() -> str:
+    lines = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
+    for key, default, allowed, _, doc in reference_rows(Profile):
         lines.append(f"| `{key}` | {_esc(default)} | {_esc(allowed)} | {_esc(doc)} |")
     return "\n".join(lines)
 
