@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from harness.config.reference import scenario_reference, sweep_reference
+from harness.config.reference import profile_reference, scenario_reference, sweep_reference
 
 from conftest import FAST, MALFORMED, ROOT, SCENARIOS, cli, harness_popen, harness_process
 
@@ -208,6 +208,7 @@ def test_documented_references_are_the_generated_ones():
     page = (ROOT / "docs" / "reference.md").read_text()
     assert scenario_reference() in page, "docs/reference.md's scenario reference is stale: paste `harness reference`"
     assert sweep_reference() in page, "docs/reference.md's sweep reference is stale: paste `harness reference sweep`"
+    assert profile_reference() in page, "docs/reference.md's profile reference is stale: paste `harness reference profile`"
 
 
 def test_a_second_signal_during_cleanup_does_not_cut_it_short(tmp_path):
