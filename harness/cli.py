@@ -71,11 +71,11 @@ def interrupts():
 
 def cmd_run(args) -> int:
     from harness.config.scenario import load_scenario
+    from harness.config.search import extra_dirs
     from harness.output.files import RunFolder, write_json_atomic
     from harness.results.console import render
     from harness.results.convergence import render_step_check
     from harness.run import check_step, fly, record_every_ticks
-    from harness.config.search import extra_dirs
     from harness.sim.setup import prepare_run
 
     scenario = load_scenario(args.scenario, args.set, extra_dirs(args.aircraft_path))
@@ -257,9 +257,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_gains(args) -> int:
-    from harness.gains.command import gains_command
-
     from harness.config.search import extra_dirs
+    from harness.gains.command import gains_command
 
     dirs = extra_dirs(args.aircraft_path)
     return gains_command(args.aircraft, args.set or [], args.write, Path(args.out), progress_printer(f"gains {args.aircraft}"), dirs)
@@ -270,7 +269,6 @@ def cmd_sweep(args) -> int:
     from harness.campaigns.report import print_outcome, write_outputs
     from harness.campaigns.runner import run_campaign
     from harness.campaigns.sweep import load_sweep
-
     from harness.config.search import extra_dirs
 
     campaign = load_sweep(args.file, extra_dirs(args.aircraft_path))

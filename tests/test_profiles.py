@@ -338,3 +338,26 @@ def test_a_profile_is_refused_where_its_override_would_be(tmp_path):
     with pytest.raises(ConfigError) as err:
         load_profile("badsonde", (tmp_path,))
     assert f"{path}: gains.roll_kp: got -1.0; expected a number >= 0" in err.value.render()
+
+
+def test_a_sweep_reaches_profile_keys_with_the_aircraft_path(tmp_path):
+    write_profile(tmp_path / "d", "mysonde")
+    base = write_scenario(tmp_path / "s", "mysonde")
+    sweep = tmp_path / "gains.toml"
+    sweep.write_text(
+        f'name = "gains"\nbase = "s/{base.name}"\nmode = "6dof"\nseeds = 1\nset = ["{SHORT}"]\n'
+        '[grid]\n"profiles.mysonde.gains.roll_kp" = [0.3, 0.6]\n'
+    )
+    code, out, err = cli("sweep", sweep, "--workers", "1", "--out", tmp_path / "out", "--aircraft-path", tmp_path / "d")
+    rows = [json.loads(p.read_text()) for p in sorted((tmp_path / "out" / "gains" / "runs").glob("*.json"))]
+    assert [r["status"] for r in rows] == ["completed", "completed"], err
+    assert [r["profiles.mysonde.gains.roll_kp"] for r in rows] == [0.3, 0.6]
+    assert rows[0]["min_separation_m"] != rows[1]["min_separation_m"]  # the gain is flown
+    assert f"--aircraft-path {tmp_path / 'd'}" in rows[0]["command"]
+    # without the directory the base's aircraft is unknown: refused before any run
+    code, _, err = cli("sweep", sweep, "--workers", "1", "--out", tmp_path / "out2")
+    assert code == 2 and 'agent_defaults.aircraft: got "mysonde"' in err
+    # a value out of bounds is refused naming the design point and the key
+    sweep.write_text(sweep.read_text().replace("[0.3, 0.6]", "[0.3, -0.6]"))
+    code, _, err = cli("sweep", sweep, "--workers", "1", "--out", tmp_path / "out3", "--aircraft-path", tmp_path / "d")
+    assert code == 2 and "design point 1" in err and "profiles.mysonde.gains.roll_kp (set by --set): got -0.6" in err, err

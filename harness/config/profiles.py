@@ -161,12 +161,12 @@ def resolve_model(model: Model, own_dir: Path, search_dirs) -> JSBSimModel:
     return find_model(model.jsbsim_name, (own_dir, *[d for d in search_dirs if d != own_dir]))
 
 
-def _located(profile: Profile, path: Path, search_dirs, key_prefix: str = "", source: str | None = None) -> Profile:
+def _located(profile: Profile, path: Path, search_dirs) -> Profile:
     """``profile`` (read from ``path``) with its file and its model found, or ConfigError naming ``model.jsbsim_name``."""
     try:
         model = resolve_model(profile.model, own_directory(path), search_dirs)
     except NotFound as exc:
-        raise ConfigError(source or str(path), [Problem(f"{key_prefix}model.jsbsim_name", profile.model.jsbsim_name, exc.expected())]) from None
+        raise ConfigError(str(path), [Problem("model.jsbsim_name", profile.model.jsbsim_name, exc.expected())]) from None
     return dataclasses.replace(profile, source_file=Path(path).resolve(), jsbsim=model)
 
 
@@ -210,8 +210,8 @@ def load_profile(name: str, search_dirs=None) -> Profile:
 
 
 def profile_argument(text: str, search_dirs) -> Profile:
-    """A command's AIRCRAFT argument: a path to a profile file (it names an existing file or ends
-    in ``.toml``), or a profile name on the search path."""
+    """A command's AIRCRAFT argument: a profile file (the text ends in ``.toml`` or holds a path
+    separator), or a profile name on the search path."""
     path = Path(text)
     if path.suffix.lower() == ".toml" or os.sep in text or (os.altsep and os.altsep in text):
         return load_profile_file(path, search_dirs)
