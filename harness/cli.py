@@ -129,7 +129,7 @@ def cmd_check(args) -> int:
     flown = setup.flown
     how = "" if args.mode == "unicycle" else f"; flown for {flown.simulation.duration_s:g} s by {', '.join(sorted(set(setup.agents.aircraft)))}"
     print(printable(f"{args.scenario}: ok for {args.mode} ({len(scenario.agents)} agents, {scenario.simulation.duration_s:g} s, law {scenario.law.kind}{how})"))
-    for line in describe_fleet(scenario):
+    for line in describe_fleet(scenario) if args.mode != "unicycle" else ():  # where each type's profile and model came from
         print(printable(f"  {line}"))
     return EXIT_OK
 
