@@ -73,12 +73,12 @@ def interrupts():
 
 def cmd_run(args) -> int:
     from harness.config.scenario import load_scenario
+    from harness.config.search import extra_dirs
     from harness.output.files import RunFolder, write_json_atomic
     from harness.results.console import render
     from harness.results.convergence import render_step_check
     from harness.results.timeseries import FILE_NAME, ParquetSink
     from harness.run import check_step, fly, record_every_ticks
-    from harness.config.search import extra_dirs
     from harness.sim.setup import prepare_run
 
     scenario = load_scenario(args.scenario, args.set, extra_dirs(args.aircraft_path))
@@ -133,7 +133,7 @@ def cmd_check(args) -> int:
     flown = setup.flown
     how = "" if args.mode == "unicycle" else f"; flown for {flown.simulation.duration_s:g} s by {', '.join(sorted(set(setup.agents.aircraft)))}"
     print(printable(f"{args.scenario}: ok for {args.mode} ({len(scenario.agents)} agents, {scenario.simulation.duration_s:g} s, law {scenario.law.kind}{how})"))
-    for line in describe_fleet(scenario):
+    for line in describe_fleet(scenario) if args.mode != "unicycle" else ():  # where each type's profile and model came from
         print(printable(f"  {line}"))
     return EXIT_OK
 
@@ -263,9 +263,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_gains(args) -> int:
-    from harness.gains.command import gains_command
-
     from harness.config.search import extra_dirs
+    from harness.gains.command import gains_command
 
     dirs = extra_dirs(args.aircraft_path)
     return gains_command(args.aircraft, args.set or [], args.write, Path(args.out), progress_printer(f"gains {args.aircraft}"), dirs)
@@ -276,7 +275,6 @@ def cmd_sweep(args) -> int:
     from harness.campaigns.report import print_outcome, write_outputs
     from harness.campaigns.runner import run_campaign
     from harness.campaigns.sweep import load_sweep
-
     from harness.config.search import extra_dirs
 
     campaign = load_sweep(args.file, extra_dirs(args.aircraft_path))
