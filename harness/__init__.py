@@ -14,8 +14,6 @@ The names are imported on first use, so ``import harness`` (and
 """
 
 import importlib
-import sys
-import types
 
 # public name -> the module that defines it
 _API = {
@@ -44,20 +42,3 @@ def __getattr__(name):
 def __dir__():
     return __all__
 
-
-class _Harness(types.ModuleType):
-    """``harness.run`` is the API's :func:`harness.api.run`. Importing the module
-    ``harness/run.py`` would bind it over that name (Python sets a package's
-    attribute for each submodule it imports); this setter lets it go by. The
-    module stays importable as ``from harness.run import fly``."""
-
-    @property
-    def run(self):
-        return importlib.import_module("harness.api").run
-
-    @run.setter
-    def run(self, module):
-        pass  # the import system binding harness/run.py; sys.modules["harness.run"] holds it
-
-
-sys.modules[__name__].__class__ = _Harness

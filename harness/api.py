@@ -115,7 +115,7 @@ def run(scenario, mode: str = "unicycle", *, set=(), out=None, record: bool = Tr
         result.summary.min_margin_m, result.passed
         result.timeseries.query("agent == 'a1'")[["time_s", "margin_m"]]
     """
-    from harness.run import fly, record_every_ticks
+    from harness.flight import fly, record_every_ticks
     from harness.sim.setup import prepare_run
 
     overrides = (set,) if isinstance(set, str) else tuple(set)

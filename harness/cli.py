@@ -78,7 +78,7 @@ def cmd_run(args) -> int:
     from harness.results.console import render
     from harness.results.convergence import render_step_check
     from harness.results.timeseries import FILE_NAME, ParquetSink
-    from harness.run import check_step, fly, record_every_ticks
+    from harness.flight import check_step, fly, record_every_ticks
     from harness.sim.setup import prepare_run
 
     scenario = load_scenario(args.scenario, args.set, extra_dirs(args.aircraft_path))

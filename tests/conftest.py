@@ -17,7 +17,7 @@ from aircraft.jsbsim_fleet import JSBSimFleet
 from harness.cli import main
 from harness.config.profiles import load_profile
 from harness.config.scenario import load_scenario
-from harness.run import run_scenario
+from harness.flight import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"

@@ -77,12 +77,12 @@ def test_import_harness_loads_no_heavy_module():
     code = (
         "import sys, harness; "
         "heavy = [m for m in ('jsbsim', 'rerun', 'pandas', 'pyarrow', 'matplotlib', 'numba') if m in sys.modules]; "
-        "import harness.run; from harness import run; from harness.run import fly; "
-        "print(heavy, run.__module__, fly.__module__)"
+        "from harness import run; "
+        "print(heavy, run.__module__)"
     )
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout
-    assert out.split() == ["[]", "harness.api", "harness.run"]  # the module harness.run does not hide the function
+    assert out.split() == ["[]", "harness.api"]
 
 
 def test_the_example_script_runs(tmp_path):

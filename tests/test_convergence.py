@@ -9,7 +9,7 @@ import json
 import pytest
 
 from harness.results.convergence import MARGIN_FRACTION_OF_CONTACT
-from harness.run import check_step
+from harness.flight import check_step
 
 from conftest import ROOT, cli, fly, prepared
 

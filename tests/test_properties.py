@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from harness.config.encounters import random_airspace
-from harness.run import run_scenario
+from harness.flight import run_scenario
 from harness.config.scenario import scenario_from_table
 
 from conftest import REGRESSION, fly

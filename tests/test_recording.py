@@ -9,7 +9,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from harness.config.scenario import load_scenario
-from harness.run import run_scenario
+from harness.flight import run_scenario
 
 from conftest import FAST, REGRESSION, SCENARIOS, cli, harness_popen, harness_process, verify_rrd
 

@@ -32,8 +32,8 @@ def run_one(base: str, mode: str, overrides: tuple[str, ...], check_step: bool =
     ``aircraft_path`` (``--aircraft-path``); never raises for a bad run: its row says what went wrong."""
     from harness.campaigns.rows import headline_row
     from harness.config.scenario import load_scenario
-    from harness.run import check_step as step_check
-    from harness.run import fly, prepare_run
+    from harness.flight import check_step as step_check
+    from harness.flight import fly, prepare_run
 
     try:
         setup = prepare_run(load_scenario(base, overrides, aircraft_path), mode, base, overrides)

@@ -106,7 +106,7 @@ def _world_figures(prefix, coarse, fine, law_period_s: float, duration_s: float)
 
 def compare(setup, fine_setup, summary, fine) -> StepCheck:
     """The step check of ``summary`` (flown by ``setup``) against ``fine``, its flight at
-    twice the rates (:func:`harness.run.check_step` flies it)."""
+    twice the rates (:func:`harness.flight.check_step` flies it)."""
     law_period_s = 1.0 / setup.rates.law_hz
     duration_s = setup.flown.simulation.duration_s
     figures = _world_figures("", summary.world, fine.world, law_period_s, duration_s)

@@ -1,4 +1,4 @@
-"""One scenario, start to summary, in any mode: the harness's Python entry point.
+"""One scenario, start to summary, in any mode: the flight beneath ``harness run`` and :func:`harness.run`.
 
 ``unicycle`` flies the scenario as written. ``6dof`` maps it onto the
 aircraft (see :mod:`harness.config.scaling`) and flies JSBSim. ``twin``
@@ -6,7 +6,7 @@ flies the mapped scenario in both worlds, the unicycle under each
 aircraft's turn-rate envelope, and reports how far they diverge.
 
     from harness.config.scenario import load_scenario
-    from harness.run import run_scenario
+    from harness.flight import run_scenario
     summary = run_scenario(load_scenario("scenarios/paper_head_on.toml"), "6dof")
     summary.min_margin_m, summary.agents[0].arrival_time_s
 """
