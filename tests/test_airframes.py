@@ -2,23 +2,28 @@
 
 The scans here are coarse (10 m/s steps where the default is 5 m/s, over the range the
 model can fly) to keep each command to a few seconds of trims; the design and its checks
-are the full ones (about 10 s per model).
+are the full ones (about 10 s per model). A written profile is then used as it is: flown
+by a scenario beside it and judged again by ``harness gains``.
 """
 
+import json
 import re
+import shutil
 import tomllib
-import warnings
 
 import pytest
 
 from aircraft.jsbsim_fleet import JSBSimModel
+from harness.airframes.models import locate_model
 from harness.airframes.trim_scan import scan_speeds, trim_at, trim_scan
-from harness.config.profiles import PROFILE_DIR, load_profile_file
-from harness.gains.analysis import analyse
+from harness.config.profiles import MODEL_DIR, PROFILE_DIR, load_profile_file
+from harness.config.schema import ConfigError
+from harness.config.search import ENV_VAR, PACKAGE_DIR, model_file, search_path
 
-from conftest import cli, harness_process
+from conftest import SCENARIOS, cli, harness_process
 
 MODEL = "c172p"  # passes with the proposed defaults; c172x, J3Cub and f16 do not (docs/adding-an-aircraft.md)
+NAME = "mycessna"  # the written profile's name: not the model's, so that the two cannot be confused
 COARSE = "20:80:10"  # 20-80 m/s: both edges of the c172p's band at 1000 m (30-65 m/s) and beyond
 
 
@@ -29,32 +34,103 @@ def _files(root):
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
     out = tmp_path_factory.mktemp("new")
-    code, stdout, stderr = cli("aircraft", "new", MODEL, "--out", out, "--speeds", COARSE)
+    code, stdout, stderr = cli("aircraft", "new", MODEL, "--name", NAME, "--out", out, "--speeds", COARSE)
     return out, code, stdout, stderr
 
 
 def test_a_bundled_model_gets_a_profile_whose_gains_pass(written):
     out, code, stdout, stderr = written
     assert code == 0, stderr
-    path = out / "profiles" / f"{MODEL}.toml"
+    path = out / "profiles" / f"{NAME}.toml"
     assert f"profile written to {path}" in stdout
+    assert f"{MODEL} (bundled: {model_file(JSBSimModel(MODEL))})" in stdout  # JSBSim's own c172p: nothing on the path is named so
     profile = load_profile_file(path)
-    assert profile.model.jsbsim_name == MODEL and profile.model.source == "bundled"
+    assert profile.name == NAME and profile.model.jsbsim_name == MODEL and profile.model.source == "bundled"
     e = profile.envelope
     assert 30.0 <= e.v_min_mps < e.cruise_mps < e.v_max_mps <= 65.0  # inside the trimmable band the scan found
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # python-control's notes on discrete-time margins
-        analysis = analyse(profile)
-    assert analysis.passed, analysis.failures()
     # the gains report as `harness gains` writes it, and the trim table beside it
-    report = out / "gains" / MODEL
+    report = out / "gains" / NAME
     assert {"report.md", "bode.png", "steps.png", "linear_vs_jsbsim.png", "trim_scan.md"} <= {p.name for p in report.iterdir()}
     assert "Result: **PASS**" in (report / "report.md").read_text()
+    # `harness gains` finds the written profile by name with OUT on the path and judges its gains again
+    code, gains_out, gains_err = cli("gains", NAME, "--aircraft-path", out, "--out", out / "judged")
+    assert code == 0, gains_out + gains_err
+    assert "Result: **PASS**" in (out / "judged" / NAME / "report.md").read_text()
+
+
+def test_the_written_profile_flies_a_scenario_beside_it(written):
+    # the shipped head-on scenario (paper units, as every shipped scenario) with both agents
+    # flying the written profile, cut to 5 paper seconds (about 16 s of flight at the c172p's
+    # time scale, radius / cruise = 165 m / 50 m/s): enough to trim, engage and take law steps
+    out = written[0]
+    text = (SCENARIOS / "paper_head_on.toml").read_text().split("\n[expect]")[0]  # its arrival time is the full 150 s flight
+    text = text.replace('name = "paper_head_on"', f'name = "{NAME}_head_on"').replace("duration_s = 150.0", "duration_s = 5.0")
+    text = text.replace("[agent_defaults]\n", f'[agent_defaults]\naircraft = "{NAME}"\n') + '\n[sixdof]\nunits = "paper"\n'
+    scenario = out / "scenario.toml"
+    scenario.write_text(text)
+    code, stdout, stderr = cli("run", scenario, "--mode", "6dof", "--no-record", "--out", out / "runs")
+    assert code == 0, stdout + stderr
+    summary = json.loads((out / "runs" / f"{NAME}_head_on" / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert summary["scenario"]["simulation"]["duration_s"] == 5.0 and summary["scenario"]["sixdof"]["units"] == "paper"
+    assert [a["aircraft"] for a in summary["scenario"]["agents"]] == [NAME, NAME]
+    record = summary["aircraft"][NAME]
+    assert record["file"] == str((out / "profiles" / f"{NAME}.toml").resolve())  # the scenario's folder is searched first
+    assert record["model_file"] == str(model_file(JSBSimModel(MODEL)).resolve())
+    file = tomllib.loads((out / "profiles" / f"{NAME}.toml").read_text())
+    for section in ("model", "envelope", "defaults", "gains"):
+        assert record["profile"][section] == file[section], section  # flown as written: no overrides
+
+
+def test_a_model_on_the_aircraft_path_is_written_as_source_path(tmp_path):
+    # a copy of the package's model folder (the Aerosonde) on --aircraft-path, scanned 10-40 m/s
+    # in 2 m/s steps (its band at 1000 m starts at 18 m/s). Its proposed 45 m radius (15 x its
+    # 2.9 m span) fails the law's time scale (turn-rate loop under 3x the law's bandwidth, need
+    # 5x); the radius the command then suggests, 80 m, passes.
+    tmp_path = tmp_path.resolve()  # as the search path holds it
+    path_dir, out = tmp_path / "path", tmp_path / "out"
+    shutil.copytree(MODEL_DIR, path_dir / "models")
+    copied = path_dir / "models" / "aircraft" / "aerosonde" / "aerosonde.xml"
+    code, stdout, stderr = cli(
+        "aircraft", "new", "aerosonde", "--aircraft-path", path_dir, "--name", "mysonde", "--out", out,
+        "--speeds", "10:40:2", "--set", "defaults.collision_radius_m=80",
+    )
+    assert code == 0, stdout + stderr
+    assert f"aerosonde (path: {copied})" in stdout  # the copy, found before the package's own
+    assert f"keep {path_dir} on --aircraft-path" in stdout  # runs need it on their path too
+    written = out / "profiles" / "mysonde.toml"
+    assert tomllib.loads(written.read_text())["model"] == {"jsbsim_name": "aerosonde", "source": "path"}
+    profile = load_profile_file(written, search_path(None, [path_dir]))
+    assert model_file(profile.jsbsim_model()) == copied
+    assert _files(out / "profiles") == ["mysonde.toml"]
+
+
+def test_the_model_search_is_the_aircraft_path_then_the_package_then_jsbsim(tmp_path, monkeypatch):
+    tmp_path = tmp_path.resolve()  # as the search path holds it
+    monkeypatch.delenv(ENV_VAR, raising=False)
+    model, source, dirs = locate_model("aerosonde", (), "test")
+    assert (source, model.aircraft_dir) == ("path", PACKAGE_DIR / "models" / "aircraft")  # the package's own model is on the path
+    assert dirs == (PACKAGE_DIR,)  # no scenario, so no scenario folder (and not the working directory)
+    model, source, _ = locate_model(MODEL, (), "test")
+    assert (source, model) == ("bundled", JSBSimModel(MODEL))
+    # a model of the same name on the path comes before the bundled one; --aircraft-path before the environment
+    first, second = tmp_path / "first", tmp_path / "second"
+    for d in (first, second):
+        (d / "models" / "aircraft" / MODEL).mkdir(parents=True)
+        shutil.copy(model_file(JSBSimModel(MODEL)), d / "models" / "aircraft" / MODEL)
+    monkeypatch.setenv(ENV_VAR, str(second))
+    assert locate_model(MODEL, (), "test")[:2] == (JSBSimModel(MODEL, second / "models" / "aircraft", second / "models" / "engine"), "path")
+    assert locate_model(MODEL, (first,), "test")[0].aircraft_dir == first / "models" / "aircraft"
+    with pytest.raises(ConfigError) as caught:
+        locate_model("c172", (first,), "test")
+    said = str(caught.value)
+    assert f"{first}" in said and f"{second}" in said and str(PACKAGE_DIR) in said  # every directory searched
+    assert 'did you mean "c172p"?' in said and "bundled with JSBSim" in said
 
 
 def test_the_profile_keeps_the_shipped_layout_and_says_where_each_number_came_from(written):
     out, code, _, _ = written
-    text = (out / "profiles" / f"{MODEL}.toml").read_text()
+    text = (out / "profiles" / f"{NAME}.toml").read_text()
     tables = re.findall(r"^\[(\w+)\]", text, flags=re.M)
     assert tables == ["model", "envelope", "defaults", "limits", "gains", "design"]  # c172p.toml's order
     shipped = tomllib.loads((PROFILE_DIR / "c172p.toml").read_text())
@@ -70,7 +146,7 @@ def test_the_profile_keeps_the_shipped_layout_and_says_where_each_number_came_fr
 
 def test_the_trim_table_covers_the_band(written):
     out, _, stdout, _ = written
-    table = (out / "gains" / MODEL / "trim_scan.md").read_text()
+    table = (out / "gains" / NAME / "trim_scan.md").read_text()
     rows = [line.split(" | ") for line in table.splitlines() if re.match(r"\| \d", line)]
     assert [float(r[0].strip("| ")) for r in rows] == list(scan_speeds(20, 80, 10))
     trims = {float(r[0].strip("| ")): r[1] for r in rows}
@@ -98,12 +174,14 @@ def test_the_scan_reports_speed_against_result():
 
 
 def test_an_unknown_model_exits_2_listing_where_it_looked(tmp_path):
-    result = harness_process("aircraft", "new", "no_such_plane", "--out", tmp_path, "--aircraft-path", tmp_path / "mine")
+    (tmp_path / "mine").mkdir()
+    result = harness_process("aircraft", "new", "no_such_plane", "--out", tmp_path / "out", "--aircraft-path", tmp_path / "mine")
     assert result.returncode == 2
     assert "Traceback" not in result.stderr
-    assert str(tmp_path / "mine" / "models" / "aircraft" / "no_such_plane" / "no_such_plane.xml") in result.stderr
-    assert "bundled" in result.stderr and "c172x" in result.stderr  # the bundled models, listed
-    assert _files(tmp_path) == []
+    assert "MODEL is D/models/aircraft/MODEL/MODEL.xml" in result.stderr
+    assert f"{(tmp_path / 'mine').resolve()}, " in result.stderr and str(PACKAGE_DIR) in result.stderr  # every directory searched
+    assert "bundled with JSBSim" in result.stderr and '"c172x"' in result.stderr  # the bundled models, listed
+    assert _files(tmp_path) == ["mine"]
 
 
 # above its ceiling JSBSim's trim gives up without a word; the message says so
@@ -134,6 +212,7 @@ def test_a_design_point_that_does_not_trim_exits_2(tmp_path):
     (("--altitude", "-5"), "--altitude"),
     (("--speeds", "60:20:5"), "--speeds"),
     (("--name", "bad/name"), "--name"),
+    (("--aircraft-path", "no_such_dir"), "no_such_dir: not a directory"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, args, says):
     code, _, stderr = cli("aircraft", "new", MODEL, "--out", tmp_path, "--speeds", COARSE, *args)
@@ -155,8 +234,8 @@ def test_gains_that_fail_their_checks_exit_1_with_a_retry_and_no_profile(tmp_pat
 
 def test_an_existing_profile_is_not_replaced_without_force(written):
     out, _, _, _ = written
-    path = out / "profiles" / f"{MODEL}.toml"
+    path = out / "profiles" / f"{NAME}.toml"
     before = path.read_text()
-    code, _, stderr = cli("aircraft", "new", MODEL, "--out", out, "--speeds", COARSE)
+    code, _, stderr = cli("aircraft", "new", MODEL, "--name", NAME, "--out", out, "--speeds", COARSE)
     assert code == 2 and "--force" in stderr
     assert path.read_text() == before

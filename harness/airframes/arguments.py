@@ -1,5 +1,6 @@
 """``harness aircraft``'s arguments, apart from the command so that ``harness --help`` stays
-cheap: the command itself (:mod:`harness.airframes.command`) loads JSBSim and python-control."""
+cheap: the command itself (:mod:`harness.airframes.command`) and the aircraft search
+(:mod:`harness.config.search`) load JSBSim and python-control, imported only when it runs."""
 
 from pathlib import Path
 
@@ -13,10 +14,14 @@ def add_parser(sub) -> None:
     new = actions.add_parser(
         "new", help="scan where MODEL trims, propose its envelope, design and check its gains, write OUT/profiles/NAME.toml if they pass",
     )
-    new.add_argument("model", metavar="MODEL", help="JSBSim model name: on the aircraft search path (--aircraft-path, $HARNESS_AIRCRAFT_PATH) or bundled with JSBSim")
+    new.add_argument(
+        "model", metavar="MODEL",
+        help="JSBSim model name: the first D/models/aircraft/MODEL/MODEL.xml in the --aircraft-path dirs, then $HARNESS_AIRCRAFT_PATH, "
+        "then the package's aircraft/ (written as [model] source = \"path\"); else a model bundled with JSBSim (source = \"bundled\")",
+    )
     new.add_argument("--out", default=".", metavar="DIR", help="writes DIR/profiles/NAME.toml and the gains report in DIR/gains/NAME/ (default: .)")
     new.add_argument("--altitude", type=float, default=DEFAULT_ALTITUDE_M, metavar="M", help=f"altitude of the scan and the design points, m (default {DEFAULT_ALTITUDE_M:g})")
-    new.add_argument("--aircraft-path", action="append", default=[], metavar="DIR", help="a search directory holding models/aircraft/MODEL/MODEL.xml (repeatable; searched first)")
+    new.add_argument("--aircraft-path", action="append", default=[], metavar="DIR", help="search DIR for MODEL (DIR/models/aircraft/MODEL/MODEL.xml, engines in DIR/models/engine/) before $HARNESS_AIRCRAFT_PATH, the package's and JSBSim's (repeatable)")
     new.add_argument("--name", metavar="NAME", help="profile name (default: MODEL)")
     new.add_argument("--speeds", default=DEFAULT_SPEEDS, metavar="LO:HI:STEP", help=f"airspeeds scanned, m/s (default {DEFAULT_SPEEDS})")
     new.add_argument(
@@ -29,9 +34,10 @@ def add_parser(sub) -> None:
 
 def cmd_aircraft_new(args) -> int:
     from harness.airframes.command import aircraft_new
+    from harness.config.search import extra_dirs
     from harness.output.progress import progress_printer
 
     return aircraft_new(
-        args.model, Path(args.out), args.altitude, args.aircraft_path, args.name, args.speeds, args.set, args.force,
+        args.model, Path(args.out), args.altitude, extra_dirs(args.aircraft_path), args.name, args.speeds, args.set, args.force,
         progress_of=progress_printer,
     )

@@ -24,14 +24,15 @@ from pathlib import Path
 from aircraft.jsbsim_fleet import SetupError
 from aircraft.linear_model import linearize
 from harness.airframes.arguments import DEFAULT_ALTITUDE_M, DEFAULT_SPEEDS
-from harness.airframes.models import SEARCH_PATH_ENV, bundled_models, find_model
+from harness.airframes.models import locate_model
 from harness.airframes.profile_file import profile_of, render_profile, write_profile
 from harness.airframes.propose import PITCH_MAX_DEG, NoUsableBand, propose
 from harness.airframes.trim_scan import TrimScan, scan_speeds, trim_at, trim_scan
 from harness.config.overrides import apply_overrides, parse_key_path
-from harness.config.profiles import Gains
+from harness.config.profiles import Gains, load_profile_file
 from harness.config.scenario import NAME_DOC, NAME_PATTERN
 from harness.config.schema import ABSENT, ConfigError, Problem
+from harness.config.search import ENV_VAR, PACKAGE_DIR, model_file
 from harness.gains.analysis import LAW_SEPARATION, GainAnalysis, analyse, design_points
 from harness.gains.design import DesignError, design_gains
 from harness.gains.report import md_table, render, write_report
@@ -120,20 +121,13 @@ def aircraft_new(model_name, out: Path, altitude_m, aircraft_path, name, speeds_
             problems.append(Problem("--set", text, f"a proposed key under {', '.join(SETTABLE)} (the altitude is --altitude; the gains are designed)"))
     if problems:
         raise ConfigError(source, problems)
-    found, looked = find_model(model_name, aircraft_path)
-    if found is None:
-        where = "; ".join(str(p) for p in looked)
-        raise ConfigError(source, [Problem(
-            "MODEL", model_name,
-            f"a JSBSim model: no {model_name}.xml in {where} (search: --aircraft-path, ${SEARCH_PATH_ENV}, the package's aircraft/, "
-            f"then JSBSim's bundled models: {', '.join(bundled_models())})",
-        )])
+    model, model_source, search_dirs = locate_model(model_name, aircraft_path, source)
     path = out / "profiles" / f"{name}.toml"
     if path.exists() and not force:
         raise ConfigError(source, [Problem("--name", name, f"a profile not yet written: {path} exists (--force replaces it)")])
 
-    scan = trim_scan(found.model, altitude_m, speeds, progress_of(f"trim scan {model_name}"))
-    print(f"{model_name} ({found.source}: {found.file}): level FULL trim at {altitude_m:g} m, {len(speeds)} speeds")
+    scan = trim_scan(model, altitude_m, speeds, progress_of(f"trim scan {model_name}"))
+    print(f"{model_name} ({model_source}: {model_file(model)}): level FULL trim at {altitude_m:g} m, {len(speeds)} speeds")
     print("\n".join(text_table(*scan_table(scan))))
     if scan.band is None:
         raise ConfigError(source, [Problem(
@@ -145,9 +139,10 @@ def aircraft_new(model_name, out: Path, altitude_m, aircraft_path, name, speeds_
     gaps = scan.gaps()
     print(f"\ntrimmable band: {lowest:g}-{highest:g} m/s" + (f" (outside it, also trims at some speeds; fails at {', '.join(f'{g:g}' for g in gaps)} m/s)" if gaps else ""))
 
-    description = f"{model_name} ({'bundled JSBSim model' if found.source == 'bundled' else f'JSBSim model, {found.source}'}), proposed from its trim scan"
+    kind = "bundled JSBSim model" if model_source == "bundled" else "JSBSim model on the aircraft search path"
+    description = f"{model_name} ({kind}), proposed from its trim scan"
     try:
-        proposal = propose(scan, name, found.source, description)
+        proposal = propose(scan, name, model_source, description)
     except NoUsableBand as exc:
         raise ConfigError(source, [Problem("--altitude", altitude_m, f"{model_name} at {altitude_m:g} m: {exc}. Try another --altitude.", note=True)]) from None
     table = copy.deepcopy(proposal.table)
@@ -162,9 +157,9 @@ def aircraft_new(model_name, out: Path, altitude_m, aircraft_path, name, speeds_
         was = f" (proposed {proposed!r}: {why[key]})" if key in why else ""
         why[key] = f"set by --set{was}"
     placeholder = Gains(**{f.name: 0.0 for f in dataclasses.fields(Gains)} | {"pitch_max_deg": PITCH_MAX_DEG})
-    profile = profile_of(table, placeholder, f"{source} (the proposed profile, with --set)", found.model, overridden)
+    profile = profile_of(table, placeholder, f"{source} (the proposed profile, with --set)", model, overridden)
     for key, point in zip(("v_min_mps", "cruise_mps", "v_max_mps"), design_points(profile)):  # every speed the design and the checks fly must trim
-        result, _ = trim_at(found.model, point.speed_mps, point.altitude_m)
+        result, _ = trim_at(model, point.speed_mps, point.altitude_m)
         if not result.trimmed:
             raise ConfigError(source, [Problem(
                 f"envelope.{key}", point.speed_mps,
@@ -219,9 +214,20 @@ def aircraft_new(model_name, out: Path, altitude_m, aircraft_path, name, speeds_
     text = render_profile(table, design.gains, why, header, f"designed by `harness aircraft new {model_name}` from [design]")
     write_profile(path, text, table, design.gains)
     print(f"profile written to {path}")
-    if found.source == "path":
-        print(f"runs find its model on the search path: keep {found.file.parents[3]} on --aircraft-path or ${SEARCH_PATH_ENV}")
+    _say_where_runs_find(path, model, model_source, search_dirs, out)
     return EXIT_OK
+
+
+def _say_where_runs_find(path: Path, model, model_source: str, search_dirs, out: Path) -> None:
+    """How runs find the written profile and its model: read back as a run reads it."""
+    flown = load_profile_file(path, search_dirs).jsbsim_model()
+    if model_file(flown).resolve() != model_file(model).resolve():  # OUT's own models/ come first for its profiles
+        print(f"note: the written profile flies {model_file(flown)}, found before the scanned {model_file(model)}")
+    print(f'scenarios in {out} fly it as aircraft = "{path.stem}", others with --aircraft-path {out} (or {out} on ${ENV_VAR}); '
+          f"`harness gains {path.stem} --aircraft-path {out}` judges it again")
+    home = model.aircraft_path.parent.parent.resolve()  # the search directory D of D/models/aircraft/
+    if model_source == "path" and home not in (PACKAGE_DIR, out.resolve()):
+        print(f"its model is {model_file(model)}: keep {home} on --aircraft-path or ${ENV_VAR} too")
 
 
 def _scan_markdown(scan: TrimScan, model_name: str) -> str:

@@ -10,39 +10,22 @@ import tomllib
 from pathlib import Path
 
 from aircraft.jsbsim_fleet import JSBSimModel
-from harness.config.profiles import Gains, Model, Profile
-from harness.config.schema import ConfigError, Problem, build, setting_of, toml_literal
+from harness.config.profiles import Gains, Profile
+from harness.config.schema import ConfigError, Problem, build, toml_literal
 from harness.output.files import write_text_atomic
 
 SECTIONS = ("model", "envelope", "defaults", "limits", "gains", "design")
 COMMENT_COLUMN = 26  # where c172p.toml's comments start
 
 
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class LocatedProfile(Profile):
-    """A profile flying the model the search found (a model on the search path included)."""
-
-    located: JSBSimModel | None = None
-
-    def jsbsim_model(self) -> JSBSimModel:
-        return self.located or super().jsbsim_model()
-
-
 def profile_of(table: dict, gains: Gains, source: str, model: JSBSimModel, overridden: frozenset = frozenset()) -> Profile:
-    """The table (with ``gains``) checked by the profile schema, flying ``model``.
-
-    A model on the search path is checked by the search that found it: its
-    ``[model]`` table is read as the schema's own sources allow."""
-    raw = dict(table, gains=dataclasses.asdict(gains))
-    allowed = setting_of(next(f for f in dataclasses.fields(Model) if f.name == "source")).choices
-    if raw["model"]["source"] not in allowed:
-        raw["model"] = dict(raw["model"], source="bundled")
+    """The table (with ``gains``) checked by the profile schema, flying ``model`` (the one
+    the search found)."""
     problems: list[Problem] = []
-    profile = build(Profile, raw, "", problems)
+    profile = build(Profile, dict(table, gains=dataclasses.asdict(gains)), "", problems)
     if problems:
         raise ConfigError(source, problems, overridden)
-    profile = dataclasses.replace(profile, model=Model(**table["model"]))
-    return LocatedProfile(**{f.name: getattr(profile, f.name) for f in dataclasses.fields(Profile)}, located=model)
+    return dataclasses.replace(profile, jsbsim=model)
 
 
 def _line(key: str, value, why: str | None) -> str:
