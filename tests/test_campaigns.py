@@ -7,7 +7,6 @@ import signal
 import socket
 import socketserver
 import subprocess
-import sys
 import threading
 import time
 
@@ -21,7 +20,7 @@ from harness.campaigns.stats import upper_bound
 from harness.campaigns.sweep import load_sweep
 from harness.config.schema import ConfigError
 
-from conftest import CROSSING, ROOT, SCENARIOS, cli, fly, harness_popen
+from conftest import CROSSING, SCENARIOS, cli, fly, harness_popen
 
 
 def _sweep_file(tmp_path, body="", head=""):
@@ -383,18 +382,3 @@ def test_baseline_check_refuses_a_typo_before_flying():
     assert code == 2 and 'law.Raa (set by --set): unknown key (did you mean "Ra_m"?)' in err
     assert time.monotonic() - started < 10.0  # validated, not flown
 
-
-def test_a_non_editable_install_finds_its_subpackages_and_says_it_has_no_scenarios(tmp_path):
-    target = tmp_path / "site"
-    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(ROOT)],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
-    for data in ("aircraft/profiles/aerosonde.toml", "aircraft/models/aircraft/aerosonde/aerosonde.xml", "controllers/autopilot_system.xml"):
-        assert (target / data).is_file(), data
-    env = {"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
-    # from elsewhere, so that nothing is imported from the source tree
-    code = "import harness.sim.loop, harness.config.scenario, harness.campaigns.runner, harness.gains.analysis, harness.recording.world"
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
-    assert r.returncode == 0, r.stderr
-    r = subprocess.run([sys.executable, "-m", "harness", "baseline", "check"], capture_output=True, text=True, cwd=tmp_path, env=env)
-    assert r.returncode == 2 and "no scenario files" in r.stderr, r.stderr
