@@ -10,8 +10,10 @@ first, then altitude and heading, then airspeed (setting latitude after the
 airspeed changes the airspeed), then ``run_ic``, engines running, full trim.
 """
 
+import contextlib
 import ctypes
 import dataclasses
+import io
 import math
 import os
 import sys
@@ -113,30 +115,35 @@ def _flush_c_stdout():
 def _full_trim(fdm) -> str | None:
     """JSBSim's full trim; None when it converges, else its complaint ("" when it gives none).
 
-    The trim writes its complaint ("Sorry, udot doesn't appear to be
-    trimmable") from C++, past Python's sys.stdout and sys.stderr: file
-    descriptors 1 and 2 are pointed at a temporary file for the call, so the
-    console stays clean and the text can go into the error."""
+    The trim states its complaint ("Sorry, udot doesn't appear to be
+    trimmable") through the logger, which prints on Python's sys.stderr
+    (:class:`_QuietLogger`), or without one from C++, past Python, on file
+    descriptors 1 and 2. Both are held for the call: sys.stdout and
+    sys.stderr (whatever they are: a notebook's, a redirect's) and the file
+    descriptors, pointed at a temporary file, so the console stays clean and
+    the text goes into the error."""
     sys.stdout.flush()
     sys.stderr.flush()
     _flush_c_stdout()
+    said = io.StringIO()
     saved = {fd: os.dup(fd) for fd in (1, 2)}
     with tempfile.TemporaryFile() as captured:
         for fd in saved:
             os.dup2(captured.fileno(), fd)
         try:
-            try:
-                fdm["simulation/do_simple_trim"] = 1
-                failed = False
-            except jsbsim.TrimFailureError:
-                failed = True
+            with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+                try:
+                    fdm["simulation/do_simple_trim"] = 1
+                    failed = False
+                except jsbsim.TrimFailureError:
+                    failed = True
         finally:
             _flush_c_stdout()
             for fd, copy in saved.items():
                 os.dup2(copy, fd)
                 os.close(copy)
         captured.seek(0)
-        text = captured.read().decode("utf-8", errors="replace")
+        text = said.getvalue() + "\n" + captured.read().decode("utf-8", errors="replace")
     if not failed:
         return None
     said = list(dict.fromkeys(line.strip() for line in text.splitlines() if line.strip()))

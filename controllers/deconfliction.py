@@ -8,53 +8,19 @@ The avoidance term is always a right turn (u < 0). Every function is pure and
 vectorized over agents; per-agent parameters broadcast. ``roelofsen2015`` and
 ``navigation_only`` are the laws as the harness flies them (declared with
 :mod:`controllers.lawkit`, registered as entry points like any other law);
-``deconfliction_command`` and ``navigation_only_command`` take the parameter
-dataclasses below.
+``avoidance_command`` is Eq. 7-8 with every parameter as an argument.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from controllers.angles import wrap_angle
 from controllers.barrier import beta
 from controllers.lawkit import LawInputs, law, parameter
-from controllers.navigation import NavigationGains, navigation_command
-from controllers.params import ParameterError, as_float_arrays, per_agent, require
+from controllers.navigation import navigation_command
+from controllers.params import per_agent
 from controllers.sensing import Perception, SensorParams
-
-
-@dataclass(frozen=True, eq=False)
-class AvoidanceParams:
-    """Avoidance-specific parameters; scalars or one value per agent."""
-
-    Ra_m: float = 4.0  # inside this surface distance the agent only avoids
-    v_min_mps: float = 0.8
-    v_max_mps: float = 1.0
-    # The law divides by d_ij, which reaches 0 at contact; below this the
-    # division uses this floor so the command stays finite (an intrusion has
-    # already happened there, and the metrics report it).
-    distance_floor_m: float = 1e-3
-
-    def __post_init__(self):
-        as_float_arrays(self)
-        require(self, "Ra_m", self.Ra_m >= 0, "an avoidance range >= 0 m")
-        require(self, "v_min_mps", self.v_min_mps > 0, "a minimum speed > 0 m/s (fixed-wing: no hovering)")
-        require(self, "v_max_mps", self.v_max_mps >= self.v_min_mps, "a maximum speed >= v_min_mps")
-        require(self, "distance_floor_m", self.distance_floor_m > 0, "a distance floor > 0 m")
-
-
-@dataclass(frozen=True, eq=False)
-class DeconflictionParams:
-    """Everything the law needs: navigation gains, sensor footprint, avoidance."""
-
-    navigation: NavigationGains = field(default_factory=NavigationGains)
-    sensor: SensorParams = field(default_factory=SensorParams)
-    avoidance: AvoidanceParams = field(default_factory=AvoidanceParams)
-
-    def __post_init__(self):
-        if not np.all(self.avoidance.Ra_m < self.sensor.Rs_m):
-            raise ParameterError("Ra_m", self.avoidance.Ra_m.tolist(), f"Ra_m < Rs_m ({self.sensor.Rs_m.tolist()})")
 
 
 def avoidance_weight(bearing_rad, distance_m, alpha_s_rad, Rs_m, Ra_m):
@@ -94,24 +60,12 @@ def avoidance_command(theta_rad, theta_t_rad, perception: Perception, K_per_s, a
     return u, per_agent(np.asarray(v, dtype=float), n), w_max
 
 
-def deconfliction_command(theta_rad, theta_t_rad, perception: Perception, params: DeconflictionParams):
-    """Eq. 7-8 with the parameters as dataclasses (see :func:`avoidance_command`)."""
-    nav, sensor, avoid = params.navigation, params.sensor, params.avoidance
-    return avoidance_command(
-        theta_rad, theta_t_rad, perception, nav.K_per_s, sensor.alpha_s_rad, sensor.Rs_m,
-        avoid.Ra_m, avoid.v_min_mps, avoid.v_max_mps, avoid.distance_floor_m,
-    )
-
-
-def navigation_only_command(theta_rad, theta_t_rad, perception: Perception, params: DeconflictionParams):
-    """Null reference: Eq. 5-6 alone, ignoring everything sensed."""
-    u, v = navigation_command(theta_rad, theta_t_rad, params.navigation.K_per_s, params.avoidance.v_max_mps)
-    return u, v, np.zeros(theta_rad.shape[0])
-
-
 # -- the laws as the harness flies them ----------------------------------------------
 
-DISTANCE_FLOOR_M = AvoidanceParams.distance_floor_m  # the law divides by d_ij: see AvoidanceParams
+# The law divides by d_ij, which reaches 0 at contact; below this the division uses this
+# floor so the command stays finite (an intrusion has already happened there, and the
+# metrics report it).
+DISTANCE_FLOOR_M = 1e-3
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,8 @@ every other scenario key.
 """
 
 import inspect
+import types
+import typing
 from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 from typing import Any, Callable
 
@@ -66,10 +68,36 @@ def parameter(default=MISSING, *, gt=None, ge=None, lt=None, le=None, unit="", s
     No default makes the key required. ``scale`` says how the value maps from
     the paper's units (lengths in collision radii, speeds in Vmax) onto an
     aircraft: "length", "speed", "rate" (1/s) or "time"; None for
-    dimensionless values and angles."""
+    dimensionless values and angles. The field's type is one of
+    :data:`PARAMETER_TYPES` (or optional, or a tuple of them); a scaled one is
+    a float (:func:`law` checks both, as it sees the types)."""
     meta = {METADATA_KEY: Setting(unit=unit, doc=doc, ge=ge, gt=gt, le=le, lt=lt, scale=scale,
                                   choices=None if choices is None else tuple(choices))}
     return field(metadata=meta) if default is MISSING else field(default=default, metadata=meta)
+
+
+PARAMETER_TYPES = (float, int, bool, str)  # what a scenario file's key can hold (TOML scalars)
+
+
+def _type_problem(tp, scaled: bool) -> str | None:
+    """Why a parameter of type ``tp`` cannot be read from a scenario (or scaled), or None."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        inner = [a for a in args if a is not type(None)]
+        if len(inner) != 1 or len(args) != 2:
+            return f"{tp}: a union; only an optional one (X | None) is supported"
+        return _type_problem(inner[0], scaled)
+    if origin is tuple or tp is tuple:
+        items = [args[0]] if len(args) == 2 and args[1] is Ellipsis else list(args)
+        if not items or Ellipsis in items:
+            return f"{tp}: a tuple needs its item types, tuple[float, ...] or tuple[float, float]"
+        return next((why for why in (_type_problem(t, scaled) for t in items) if why), None)
+    if tp not in PARAMETER_TYPES:
+        shown = getattr(tp, "__name__", None) or str(tp)
+        return f"{shown}: not a type a scenario key holds; expected float, int, bool, str, X | None or a tuple of them"
+    if scaled and tp is not float:
+        return f"{tp.__name__} with scale=: only a float scales onto an aircraft (scaling would turn an int into a float)"
+    return None
 
 
 @dataclass(frozen=True)
@@ -119,9 +147,16 @@ def law(params: type = NoParameters, *, initial_state=None):
     ``(u, v, w_max, new_state)``; it must not mutate the state it was given."""
     if not (isinstance(params, type) and is_dataclass(params) and params.__dataclass_params__.frozen):
         raise TypeError(f"law({params!r}): the parameters must be a frozen dataclass")
+    try:
+        hints = typing.get_type_hints(params)
+    except Exception as exc:  # an annotation that names something undefined
+        raise TypeError(f"law({params.__name__}): its field types cannot be read ({type(exc).__name__}: {exc})") from None
     for f in fields(params):
         if METADATA_KEY not in f.metadata:
             raise TypeError(f"{params.__name__}.{f.name}: declare it with controllers.lawkit.parameter()")
+        why = _type_problem(hints[f.name], f.metadata[METADATA_KEY].scale is not None)
+        if why:
+            raise TypeError(f"{params.__name__}.{f.name}: {why}")
     if initial_state is not None and not callable(initial_state):
         raise TypeError("initial_state must be callable: (n_agents, params) -> state")
 

@@ -90,20 +90,35 @@ def _done(show) -> None:
         show(1.0)
 
 
-def _scenario(scenario, overrides) -> tuple[Scenario, str]:
+def _dirs(aircraft_path, caller: str) -> tuple[Path, ...]:
+    """``aircraft_path`` (a directory or several) checked as ``--aircraft-path`` is: each must exist."""
+    from harness.config.search import extra_dirs
+
+    texts = (aircraft_path,) if isinstance(aircraft_path, (str, os.PathLike)) else tuple(aircraft_path)
+    return extra_dirs(texts, f"{caller}(aircraft_path=...)")
+
+
+def _scenario(scenario, overrides, aircraft_path) -> tuple[Scenario, str]:
     if isinstance(scenario, Scenario):
-        if overrides:  # validated the way a file's --set is
-            scenario = scenario_from_table(to_table(scenario), scenario.name, overrides)
+        if overrides:  # validated the way a file's --set is, its aircraft found along aircraft_path, ...
+            from harness.config.search import search_path
+
+            scenario = scenario_from_table(to_table(scenario), scenario.name, overrides, search_path(None, _dirs(aircraft_path, "run")))
         return scenario, scenario.name
     if isinstance(scenario, (str, os.PathLike)):
-        return load_scenario(scenario, overrides), str(scenario)
+        return load_scenario(scenario, overrides, _dirs(aircraft_path, "run")), str(scenario)
     raise ConfigError("run()", [Problem("scenario", repr(scenario)[:80], "a scenario file's path or a Scenario from load_scenario()")])
 
 
-def run(scenario, mode: str = "unicycle", *, set=(), out=None, record: bool = True, record_rate_hz: int | None = None, progress=True) -> RunResult:
+def run(
+    scenario, mode: str = "unicycle", *, set=(), aircraft_path=(), out=None, record: bool = True, record_rate_hz: int | None = None, progress=True,
+) -> RunResult:
     """Fly ``scenario`` (a path, or a :class:`Scenario` from :func:`load_scenario`) in ``mode``.
 
-    ``set``: overrides as on the command line (``("law.K_per_s=0.8",)``).
+    ``set``: overrides as on the command line (``("law.K_per_s=0.8",)``);
+    ``aircraft_path``: directories searched for profiles and models after the
+    scenario's folder, as ``--aircraft-path`` (a loaded scenario has found its
+    aircraft already: it is searched again only with ``set``).
     With ``out`` the run writes ``OUT/<name>/`` as ``harness run --out OUT``
     does (``summary.json``, ``timeseries.parquet`` and, with ``record``,
     ``recording.rrd`` at ``record_rate_hz``, default the law rate), replaced
@@ -119,7 +134,7 @@ def run(scenario, mode: str = "unicycle", *, set=(), out=None, record: bool = Tr
     from harness.sim.setup import prepare_run
 
     overrides = (set,) if isinstance(set, str) else tuple(set)
-    scenario, source = _scenario(scenario, overrides)
+    scenario, source = _scenario(scenario, overrides, aircraft_path)
     setup = prepare_run(scenario, mode, source, overrides)
     show = _fraction_progress(f"{scenario.name} ({mode})") if progress is True else (progress or None)
     if out is None:
@@ -166,13 +181,16 @@ def read_run(run_dir) -> RunResult:
     )
 
 
-def sweep(file, *, workers: int | None = None, out="runs", scheduler: str | None = None, progress=True) -> SweepResult:
+def sweep(file, *, workers: int | None = None, out="runs", scheduler: str | None = None, aircraft_path=(), progress=True) -> SweepResult:
     """Run the campaign of sweep ``file`` into ``OUT/<name>/``, as ``harness sweep`` does, and read its tables.
 
     ``workers``: local processes (default one per core); ``scheduler``: a Dask
-    scheduler's address instead. An interrupted campaign resumes where it
-    stopped when called again. ``progress``: True for a line on stderr per
-    tenth of the runs, False for none, or a callable ``(done, total, failed)``.
+    scheduler's address instead; ``aircraft_path``: directories searched for
+    profiles and models after the base scenario's folder, as ``--aircraft-path``.
+    An interrupted campaign resumes where it stopped when called again.
+    ``progress``: True for a line on stderr per tenth of the runs, False for
+    none, or a callable ``(done, total, failed)``. Workers are processes that
+    import the caller's script again: call it under ``if __name__ == "__main__":``.
 
         result = sweep("scenarios/sweeps/crossing_angle_ra.toml", workers=2)
         result.results.groupby("law.Ra_m").min_margin_m.min()
@@ -184,7 +202,7 @@ def sweep(file, *, workers: int | None = None, out="runs", scheduler: str | None
     from harness.campaigns.runner import run_campaign
     from harness.campaigns.sweep import load_sweep
 
-    campaign = load_sweep(file)
+    campaign = load_sweep(file, _dirs(aircraft_path, "sweep"))
     out_dir = Path(out) / campaign.name
     executor = executor_for(workers or os.cpu_count() or 1, scheduler)
     show = campaign_progress(f"sweep {campaign.name}") if progress is True else (progress or None)
@@ -197,24 +215,27 @@ def sweep(file, *, workers: int | None = None, out="runs", scheduler: str | None
     )
 
 
-def analyse_gains(aircraft, *, set=None, progress=True):
+def analyse_gains(aircraft, *, set=None, aircraft_path=(), progress=True):
     """Judge an aircraft's inner-loop gains, as ``harness gains AIRCRAFT`` does, without writing a report.
 
-    ``aircraft``: a profile name (``aircraft/profiles/NAME.toml``) or a loaded
-    :class:`harness.config.profiles.Profile`; ``set``: changed gains,
-    ``{"roll_kp": 0.3}``. Returns a :class:`harness.gains.analysis.GainAnalysis`
-    (``.passed``, ``.failures()``, ``.points[k].loops[m].margins``).
+    ``aircraft``: a profile name on the search path (the working directory,
+    ``aircraft_path``, ``HARNESS_AIRCRAFT_PATH``, the package's), a profile
+    file's path, or a loaded :class:`harness.config.profiles.Profile`; ``set``:
+    changed gains, ``{"roll_kp": 0.3}``. Returns a
+    :class:`harness.gains.analysis.GainAnalysis` (``.passed``, ``.failures()``,
+    ``.points[k].loops[m].margins``).
 
         analysis = analyse_gains("aerosonde", set={"roll_kp": 0.3})
         analysis.passed, analysis.failures()
     """
-    from harness.config.profiles import Gains, Profile, available_profiles, load_profile
+    from harness.config.profiles import Gains, Profile, profile_argument
+    from harness.config.search import search_path
     from harness.gains.analysis import analyse
 
     if not isinstance(aircraft, Profile):
-        if aircraft not in available_profiles():
-            raise ConfigError("analyse_gains()", [Problem("aircraft", aircraft, f"one of {', '.join(available_profiles())}")])
-        aircraft = load_profile(aircraft)
+        if not isinstance(aircraft, (str, os.PathLike)):
+            raise ConfigError("analyse_gains()", [Problem("aircraft", repr(aircraft)[:80], "a profile name, a profile file's path or a Profile")])
+        aircraft = profile_argument(os.fspath(aircraft), search_path(Path.cwd(), _dirs(aircraft_path, "analyse_gains")))
     names = {f.name for f in dataclasses.fields(Gains)}
     changed = dict(set or {})
     problems = [

@@ -83,6 +83,7 @@ def cmd_run(args) -> int:
 
     scenario = load_scenario(args.scenario, args.set, extra_dirs(args.aircraft_path))
     setup = prepare_run(scenario, args.mode, str(args.scenario), args.set)
+    _note_unflown_overrides(scenario, args.mode)
     record = not args.no_record
     if record:
         record_every_ticks(setup, args.record_rate)  # a bad rate is bad input, before anything is written
@@ -122,6 +123,15 @@ def _interrupted_run(folder, exc: Interrupted) -> int:
     return exc.status
 
 
+def _note_unflown_overrides(scenario, mode: str) -> None:
+    """Profile overrides are applied or refused, never ignored: a mode that flies no aircraft says so."""
+    from harness.config.fleet import unflown_overrides_note
+
+    note = unflown_overrides_note(scenario, mode)
+    if note:
+        print(printable(f"harness: {note}"), file=sys.stderr)
+
+
 def cmd_check(args) -> int:
     from harness.config.fleet import describe_fleet
     from harness.config.scenario import load_scenario
@@ -135,6 +145,7 @@ def cmd_check(args) -> int:
     print(printable(f"{args.scenario}: ok for {args.mode} ({len(scenario.agents)} agents, {scenario.simulation.duration_s:g} s, law {scenario.law.kind}{how})"))
     for line in describe_fleet(scenario) if args.mode != "unicycle" else ():  # where each type's profile and model came from
         print(printable(f"  {line}"))
+    _note_unflown_overrides(scenario, args.mode)
     return EXIT_OK
 
 
@@ -300,11 +311,11 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"harness {_version()}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
-    def aircraft_path_arg(p):
+    def aircraft_path_arg(p, first="the scenario's own folder"):
         p.add_argument(
             "--aircraft-path", action="append", default=[], metavar="DIR",
             help="also search DIR for profiles (DIR/profiles/NAME.toml) and JSBSim models (DIR/models/aircraft/MODEL/), "
-            "after the scenario's own folder and before HARNESS_AIRCRAFT_PATH and the package's (repeatable)",
+            f"after {first} and before HARNESS_AIRCRAFT_PATH and the package's (repeatable)",
         )
 
     def scenario_args(p):
@@ -360,9 +371,13 @@ def make_parser() -> argparse.ArgumentParser:
     gains = sub.add_parser("gains", help="linearize an aircraft, check (or design) its inner-loop gains, write a report")
     gains.add_argument("aircraft", metavar="AIRCRAFT", help="aircraft profile: a name on the search path (DIR/profiles/NAME.toml), or a profile file")
     gains.add_argument("--write", action="store_true", help="design the gains from the profile's [design] targets and, if they pass, store them in the profile")
-    gains.add_argument("--set", action="append", metavar="NAME=VALUE", help="try a changed gain (repeatable), e.g. --set roll_kp=0.3")
+    gains.add_argument(
+        "--set", action="append", metavar="NAME=VALUE",
+        help="try a changed gain, a key of the profile's [gains] within its bounds (repeatable), e.g. --set roll_kp=0.3; "
+        "with --write, stored as set by hand over the design",
+    )
     gains.add_argument("--out", default="runs/gains", help="report directory (default runs/gains; the report goes in OUT/AIRCRAFT/)")
-    aircraft_path_arg(gains)
+    aircraft_path_arg(gains, first="the working directory")
     gains.set_defaults(func=cmd_gains)
 
     sweep = sub.add_parser("sweep", help="run a campaign (grid or random design x seeds) and tabulate it")

@@ -2,7 +2,8 @@
 
 Reads ``timeseries.parquet`` and ``summary.json`` (nothing is flown) and
 writes ``track.png`` (top-down east/north, equal aspect) and
-``separation.png`` (margin over time). A twin run draws its unicycle world
+``separation.png`` (margin over time); a run that failed says so in both titles
+(agent, time, cause) and marks the failing agent's last point. A twin run draws its unicycle world
 beside the aircraft, dashed. Positions are the world's own (6-DOF: the
 mapped scenario's SI metres).
 """
@@ -29,6 +30,28 @@ def _worlds(frame, summary) -> list[str]:
     """The worlds in the file, the summary's headed world first."""
     present = [w for w in ("6dof", "unicycle") if (frame["world"] == w).any()]
     return present if summary.mode != "unicycle" else ["unicycle"]
+
+
+def _failures(summary, worlds) -> dict:
+    """world -> its Failure, for the worlds drawn that ended in one."""
+    out = {worlds[0]: summary.failure}
+    if summary.twin is not None and "unicycle" in worlds:
+        out["unicycle"] = summary.twin.unicycle.failure
+    return {w: f for w, f in out.items() if f is not None}
+
+
+def _title(summary, worlds, what: str) -> str:
+    """``what`` of the run, and each failure that ended a world (agent, time, cause) on a line of its own."""
+    lines = [f"{summary.name} ({summary.mode}): {what}"]
+    for world, f in _failures(summary, worlds).items():
+        lines.append(f"FAILED{f' ({world} world)' if len(worlds) > 1 else ''}: {f.agent} at {f.time_s:.2f} s, {f.cause}")
+    return "\n".join(lines)
+
+
+def _failing_step(frame, world: str, failure, ids) -> tuple[int, int]:
+    """(law step, agent index) of the failing agent's last row: the state that ended the run."""
+    k = ids.index(failure.agent)
+    return len(_grid(frame, world, "time_s")) - 1, k
 
 
 def _flown_agents(summary) -> list[dict]:
@@ -80,6 +103,11 @@ def plot_track(frame, summary, path: Path) -> None:
         ax.plot(route[-1, 0], route[-1, 1], "*", color=colours[k], ms=12, mec="black", mew=0.5)
     if summary.closest_pair is not None:
         _mark_closest(ax, frame, summary, head, ids, Circle)
+    for world, f in _failures(summary, worlds).items():
+        step, k = _failing_step(frame, world, f, ids)
+        x, y = _grid(frame, world, "east_m")[step, k], _grid(frame, world, "north_m")[step, k]
+        if np.isfinite(x) and np.isfinite(y):  # a non-finite state has no place to mark
+            ax.plot(x, y, "X", color="red", ms=13, mec="black", mew=0.8, zorder=5, label=f"failure{f' ({world})' if len(worlds) > 1 else ''}: {f.agent} at {f.time_s:.2f} s")
     ax.plot([], [], "o", color="grey", label="start")
     ax.plot([], [], "x", color="grey", mew=2, label="end")
     ax.plot([], [], "*", color="grey", mec="black", ms=10, label="destination")
@@ -88,7 +116,7 @@ def plot_track(frame, summary, path: Path) -> None:
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
-    ax.set_title(f"{summary.name} ({summary.mode}): tracks flown")
+    ax.set_title(_title(summary, worlds, "tracks flown"))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)  # outside: nothing of the tracks hidden
     fig.tight_layout()
@@ -145,10 +173,17 @@ def plot_separation(frame, summary, path: Path) -> None:
         pair = summary.pairs[0]
         ax.plot(pair.time_of_closest_approach_s, pair.min_margin_m, "v", color="red", ms=8,
                 label=f"summary's minimum: {pair.min_margin_m:.3f} m\n({pair.pair[0]}-{pair.pair[1]} at {pair.time_of_closest_approach_s:.2f} s)")
+    ids = list(frame["agent"].cat.categories)
+    for world, f in _failures(summary, worlds).items():
+        step, k = _failing_step(frame, world, f, ids)
+        ax.axvline(f.time_s, color="red", lw=1, ls="--", label=f"failure{f' ({world})' if len(worlds) > 1 else ''}: {f.agent} at {f.time_s:.2f} s")
+        last = _grid(frame, world, "margin_m")[step, k]
+        if np.isfinite(last):  # NaN: no neighbour flying, or a non-finite state
+            ax.plot(f.time_s, last, "X", color="red", ms=11, mec="black", mew=0.8, zorder=5, label=f"{f.agent}'s last margin: {last:.3f} m")
     ax.autoscale_view()
     ax.set_xlabel("time (s)")
     ax.set_ylabel("separation margin (m)")
-    ax.set_title(f"{summary.name} ({summary.mode}): separation margin, {summary.intrusions} intrusion(s)")
+    ax.set_title(_title(summary, worlds, f"separation margin, {summary.intrusions} intrusion(s)"))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
     fig.tight_layout()
@@ -168,6 +203,10 @@ def plot_run(run_dir, output=None) -> tuple[Path, Path]:
     if not run_dir.is_dir():
         raise ConfigError(str(run_dir), [Problem("", ABSENT, "a run folder (runs/<name>) written by `harness run`")])
     result = read_run(run_dir)
+    if result.timeseries.empty:  # a run that fails at t = 0 (a trim) writes a series without rows
+        failure = result.summary.failure
+        said = f"{failure.agent}: {failure.cause}" if failure is not None else "it has no law step"
+        raise ConfigError(str(run_dir), [Problem("", ABSENT, f"the run failed at t = 0: {said}; nothing to plot", note=True)])
     out = Path(output) if output is not None else run_dir
     track, separation = out / TRACK, out / SEPARATION
     plot_track(result.timeseries, result.summary, track)

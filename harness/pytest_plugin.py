@@ -11,7 +11,8 @@ per scenario file and mode, ``DIR/head_on.toml::6dof``. An item flies its case a
 it as ``harness baseline check`` does (:func:`harness.campaigns.baseline.check_case`:
 the scenario's ``[expect]``, its recorded baseline, the same tolerance); a failure shows
 the diff row, and a missing baseline the command that records it. ``-k``, ``-n`` (pytest-
-xdist) and ``--junitxml`` work as for any test.
+xdist) and ``--junitxml`` work as for any test. ``--harness-aircraft-path DIR`` is the
+command's ``--aircraft-path``: where a suite's aircraft live outside it.
 """
 
 from pathlib import Path
@@ -35,6 +36,10 @@ def pytest_addoption(parser):
         "--harness-mode", action="append", metavar="MODE",
         help="only this mode, unicycle or 6dof (repeatable; default: each scenario's expect.modes, or both)",
     )
+    group.addoption(
+        "--harness-aircraft-path", action="append", default=[], metavar="DIR",
+        help="also search DIR for profiles and JSBSim models, after each scenario's own folder (repeatable; as harness's --aircraft-path)",
+    )
 
 
 def pytest_configure(config):
@@ -44,6 +49,7 @@ def pytest_configure(config):
     from harness.campaigns.suite import default_baselines, suite_cases
     from harness.config.scenario import WORLDS
     from harness.config.schema import ConfigError
+    from harness.config.search import extra_dirs
 
     modes = config.getoption("harness_mode")
     wrong = [m for m in modes or () if m not in WORLDS]
@@ -53,12 +59,13 @@ def pytest_configure(config):
     base = config.invocation_params.dir
     scenario_dir = base / directory
     try:
-        cases = suite_cases(scenario_dir, modes)
+        aircraft_path = extra_dirs([base / d for d in config.getoption("harness_aircraft_path")], "--harness-aircraft-path")
+        cases = suite_cases(scenario_dir, modes, aircraft_path=aircraft_path)
     except ConfigError as exc:
         raise pytest.UsageError(_as_written(exc.render(), base)) from None
     baselines = config.getoption("harness_baselines")
     baseline_dir = base / baselines if baselines else default_baselines(scenario_dir)
-    config.pluginmanager.register(_Suite(scenario_dir, baseline_dir, cases, base), PLUGIN_NAME)
+    config.pluginmanager.register(_Suite(scenario_dir, baseline_dir, cases, base, aircraft_path), PLUGIN_NAME)
     _collect_too(config, scenario_dir)
 
 
@@ -78,10 +85,11 @@ def _collect_too(config, directory: Path) -> None:
 class _Suite:
     """The registered plugin while a suite is checked: its cases, and the hook that collects them."""
 
-    def __init__(self, scenario_dir: Path, baseline_dir: Path, cases, base: Path):
+    def __init__(self, scenario_dir: Path, baseline_dir: Path, cases, base: Path, aircraft_path=()):
         self.scenario_dir = scenario_dir
         self.baseline_dir = baseline_dir
         self.base = base
+        self.aircraft_path = tuple(aircraft_path)
         self.cases = {}
         for case in cases:
             self.cases.setdefault(case.path.resolve(), []).append(case)
@@ -94,7 +102,7 @@ class _Suite:
     def check(self, case) -> None:
         from harness.campaigns.baseline import check_case
 
-        verdict, text = check_case(case, self.scenario_dir, self.baseline_dir)
+        verdict, text = check_case(case, self.scenario_dir, self.baseline_dir, aircraft_path=self.aircraft_path)
         if not verdict.ok:
             raise CaseFailed(_as_written(text, self.base))
 
@@ -130,4 +138,5 @@ class ScenarioCase(pytest.Item):
         return super().repr_failure(excinfo, style)
 
     def reportinfo(self):
-        return self.path, None, self.name
+        # the failure's header: the scenario and the mode (a "." there would read as a node separator)
+        return self.path, None, f"{self.path.stem}::{self.name}"

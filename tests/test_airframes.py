@@ -6,6 +6,8 @@ are the full ones (about 10 s per model). A written profile is then used as it i
 by a scenario beside it and judged again by ``harness gains``.
 """
 
+import contextlib
+import io
 import json
 import re
 import shutil
@@ -13,8 +15,11 @@ import tomllib
 
 import pytest
 
-from aircraft.jsbsim_fleet import JSBSimModel
+from aircraft.jsbsim_fleet import JSBSimModel, SetupError
+from aircraft.linear_model import DesignPoint, trimmed_fleet
+from harness.airframes.command import aircraft_new
 from harness.airframes.models import locate_model
+from harness.airframes.propose import propose
 from harness.airframes.trim_scan import scan_speeds, trim_at, trim_scan
 from harness.config.profiles import MODEL_DIR, PROFILE_DIR, load_profile_file
 from harness.config.schema import ConfigError
@@ -162,6 +167,61 @@ def test_a_trim_complaint_lands_in_the_result_not_on_the_console(capfd):
     printed = capfd.readouterr()
     assert not result.trimmed and "doesn't appear to be trimmable" in result.complaint
     assert "trimmable" not in printed.out and "trimmable" not in printed.err
+
+
+def test_a_trim_complaint_reaches_the_error_when_sys_stderr_is_not_fd_2():
+    # a notebook's or a redirect's sys.stderr: JSBSim's logger prints there, past file descriptor 2
+    said = io.StringIO()
+    with contextlib.redirect_stderr(said), contextlib.redirect_stdout(said):
+        with pytest.raises(SetupError) as failed:
+            trimmed_fleet(JSBSimModel(MODEL), DesignPoint(150.0, 1000.0), 1.0 / 120.0)
+        result, _ = trim_at(JSBSimModel(MODEL), 150.0, 1000.0)
+    assert "doesn't appear to be trimmable" in failed.value.complaint and "doesn't appear to be trimmable" in failed.value.cause
+    assert not result.trimmed and result.complaint == failed.value.complaint
+    assert said.getvalue() == ""
+
+
+def test_the_proposal_derives_cruise_from_the_band_the_user_sets():
+    scan = trim_scan(JSBSimModel(MODEL), 1000.0, scan_speeds(20, 80, 10))  # band 30-60 m/s: v_max 54 m/s proposed
+    raised = propose(scan, NAME, "bundled", "test", {"v_min_mps": 42.0})
+    env, why = raised.table["envelope"], raised.why
+    assert (env["v_min_mps"], env["cruise_mps"], env["v_max_mps"]) == (42.0, 52.5, 54.0)  # 42 / 0.8 = 52.5, above the middle, 48
+    assert why["envelope.cruise_mps"].startswith("v_min / 0.8") and why["envelope.v_min_mps"].startswith("set by --set (proposed 40.0: ")
+    wide = propose(scan, NAME, "bundled", "test", {"v_min_mps": 36.0, "v_max_mps": 54.0})
+    assert wide.table["envelope"]["cruise_mps"] == 45.0 and wide.why["envelope.cruise_mps"] == "middle of the band 36-54 m/s"
+
+
+def test_a_band_the_paper_s_speeds_scale_out_of_exits_2(tmp_path):
+    # v_min 48 in the coarse band 30-60 m/s: cruise would need 48 / 0.8 = 60 m/s, above v_max = 54
+    code, _, stderr = cli("aircraft", "new", MODEL, "--out", tmp_path, "--speeds", COARSE, "--set", "envelope.v_min_mps=48")
+    assert code == 2 and "Traceback" not in stderr
+    assert "envelope.v_min_mps (set by --set): 0.8 x envelope.cruise_mps = 43.2 m/s lies below envelope.v_min_mps = 48 m/s" in stderr
+    assert "the paper's Vmax = 1 becomes cruise" in stderr and "at least v_min_mps / 0.8 = 60 m/s (and at most envelope.v_max_mps = 54)" in stderr
+    assert _files(tmp_path) == []
+
+
+def test_an_altitude_within_ground_impact_exits_2(tmp_path):
+    for args in (("--altitude", "5"), ("--set", "limits.min_agl_m=1500")):  # 1000 m: the default altitude
+        code, _, stderr = cli("aircraft", "new", MODEL, "--out", tmp_path, "--speeds", COARSE, *args)
+        assert code == 2 and "--altitude: got " in stderr and "above limits.min_agl_m = " in stderr and "ground impact" in stderr
+    assert _files(tmp_path) == []
+
+
+@pytest.mark.parametrize("sets, says", [
+    (("design.roll_bandwith_rad_s=2",), 'did you mean "roll_bandwidth_rad_s"'),
+    (("limits.max_load_factor=abc",), 'limits.max_load_factor (set by --set): got "abc"'),
+    (("envelope.v_min_mps=60", "envelope.v_max_mps=50"), "envelope.v_min_mps (set by --set): got 60; expected a number <= envelope.v_max_mps = 50"),
+    (("envelope.bank_max_deg=80",), "a number < limits.max_bank_deg (75)"),
+    (("envelope.v_min_mps=48", "envelope.cruise_mps=50"), "0.8 x envelope.cruise_mps = 40 m/s lies below envelope.v_min_mps = 48 m/s"),
+    (("envelope.v_min_mps",), "no '='"),
+])
+def test_bad_sets_are_refused_before_any_trim(tmp_path, capsys, sets, says):
+    asked = []
+    with pytest.raises(ConfigError) as bad:
+        aircraft_new(MODEL, tmp_path, 1000.0, (), None, "5:400:5", list(sets), progress_of=asked.append)  # the default scan: 80 trims
+    assert says in bad.value.render()
+    assert asked == [] and capsys.readouterr().out == ""  # no scan started, no table printed
+    assert _files(tmp_path) == []
 
 
 def test_the_scan_reports_speed_against_result():

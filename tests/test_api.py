@@ -93,3 +93,46 @@ def test_the_example_script_runs(tmp_path):
     for name in ("margin_vs_ra.png", "bank_and_turn_rate.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "largest |bank|" in done.stdout
+
+
+@pytest.fixture(scope="module")
+def own_aircraft(tmp_path_factory):
+    """A search directory holding a profile the package lacks: the c172p's, named myplane."""
+    home = tmp_path_factory.mktemp("hangar")
+    (home / "profiles").mkdir()
+    text = (ROOT / "aircraft" / "profiles" / "c172p.toml").read_text()
+    (home / "profiles" / "myplane.toml").write_text(text.replace('name = "c172p"', 'name = "myplane"', 1))
+    return home
+
+
+def test_run_and_sweep_find_aircraft_on_aircraft_path(tmp_path, own_aircraft):
+    flying = ("agent_defaults.aircraft=myplane",)
+    with pytest.raises(ConfigError, match="myplane"):
+        run(scenario_path("paper_head_on"), set=flying, progress=False)
+    with pytest.raises(ConfigError, match="aircraft_path"):
+        run(scenario_path("paper_head_on"), set=flying, aircraft_path=tmp_path / "missing", progress=False)
+    result = run(scenario_path("paper_head_on"), set=flying, aircraft_path=own_aircraft, progress=False)
+    assert list(result.summary.aircraft) == ["myplane"] and result.summary.completed
+    scenario = load_scenario(scenario_path("paper_head_on"), flying, (own_aircraft,))
+    again = run(scenario, set=("law.Ra_m=4.0",), aircraft_path=[own_aircraft], progress=False)  # searched again with `set`
+    assert again.summary.min_margin_m == result.summary.min_margin_m  # Ra_m = 4 is the file's own value
+    file = tmp_path / "own.toml"
+    file.write_text(
+        f'name = "own"\nbase = "{scenario_path("paper_head_on").as_posix()}"\nmode = "unicycle"\nseed = 1\nseeds = 1\n'
+        'set = ["agent_defaults.aircraft=myplane"]\n\n[grid]\n"law.Ra_m" = [4.0]\n'
+    )
+    with pytest.raises(ConfigError, match="myplane"):
+        sweep(file, workers=1, out=tmp_path / "runs", progress=False)
+    campaign = sweep(file, workers=1, out=tmp_path / "runs", aircraft_path=own_aircraft, progress=False)
+    assert campaign.all_completed and campaign.results.min_margin_m.tolist() == [result.summary.min_margin_m]
+
+
+def test_analyse_gains_takes_a_name_on_aircraft_path_or_a_profile_file(own_aircraft):
+    with pytest.raises(ConfigError, match="myplane"):
+        analyse_gains("myplane", progress=False)
+    by_name = analyse_gains("myplane", aircraft_path=own_aircraft, progress=False)
+    by_file = analyse_gains(own_aircraft / "profiles" / "myplane.toml", progress=False)
+    assert by_name.profile.name == by_file.profile.name == "myplane"
+    margins = [[lp.margins for lp in p.loops] for p in by_name.points]
+    assert margins == [[lp.margins for lp in p.loops] for p in by_file.points]  # one file, the same analysis, bit for bit
+    assert by_name.passed  # the c172p's gains, under another name

@@ -110,6 +110,42 @@ def test_the_plot_and_report_are_written(campaign_dirs):
     assert f"![{linear.PLOT}]({linear.PLOT})" in report and "## Linear figures of the inner-loop gains" in report
 
 
+def test_the_tables_show_the_swept_values_with_every_digit(campaign_dirs):
+    report = (campaign_dirs["one"] / "report.md").read_text()
+    firsts = [line.split()[0] for line in report.splitlines() if line[:1].isdigit()]  # the separation table's rows
+    linear_rows = [line.split(" | ")[0] for line in report.splitlines() if line.startswith("| ") and line[2:3].isdigit()]
+    assert firsts == ["0.6155", "1.231"] and linear_rows == ["| 0.6155", "| 1.231"]  # not 0.616 and 1.23
+
+
+def test_the_plot_marks_the_ratio_it_plots_truthfully(campaign_dirs):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from harness.campaigns.stats import aggregate
+
+    campaign = campaign_dirs["campaign"]
+    rows = run_campaign(campaign, campaign_dirs["one"], LocalExecutor(1))[0]  # read back: nothing flies
+    points = linear.with_columns(aggregate(rows, campaign.keys), rows)
+    fig = linear.figure(campaign, points, rows, plt)
+    try:
+        phase, ratio = ([t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes[:2])
+        assert "harness gains' floor (45 deg)" in phase
+        # the x axis is over the run's own K, not the max(K, 2 Vmax / Ra) of harness gains' rule: the line says so
+        assert "5 x K as flown (harness gains: 5 x max(K, 2 Vmax/Ra))" in ratio
+        assert not [t for t in ratio if "rule" in t]
+    finally:
+        plt.close(fig)
+
+
+def test_profiles_differing_only_in_name_are_two_gain_sets():
+    designed = load_profile("aerosonde")
+    renamed = dataclasses.replace(designed, name="aerosonde_b")
+    assert linear.gain_set_key(designed) != linear.gain_set_key(renamed)  # each stored file carries its own profile's name
+    assert linear.gain_set_key(designed) == linear.gain_set_key(dataclasses.replace(designed, description="other"))
+
+
 def test_a_repeated_campaign_reads_what_is_stored_and_redoes_what_is_not_whole(campaign_dirs, tmp_path):
     campaign = campaign_dirs["campaign"]
     out = tmp_path / campaign.name

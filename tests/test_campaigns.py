@@ -7,6 +7,7 @@ import signal
 import socket
 import socketserver
 import subprocess
+import sys
 import threading
 import time
 
@@ -14,13 +15,15 @@ import pytest
 from scipy.stats import binom
 
 from harness.campaigns.baseline import MODES as BASELINE_MODES
-from harness.campaigns.baseline import compare, fly_all, read_baselines, shipped_scenarios
+from harness.campaigns.baseline import compare, fly_all, read_baselines
 from harness.campaigns.executors import LocalExecutor
+from harness.campaigns.runner import run_campaign
 from harness.campaigns.stats import upper_bound
+from harness.campaigns.suite import scenario_files
 from harness.campaigns.sweep import load_sweep
 from harness.config.schema import ConfigError
 
-from conftest import CROSSING, SCENARIOS, cli, fly, harness_popen
+from conftest import CROSSING, ROOT, SCENARIOS, cli, fly, harness_popen
 
 
 def _sweep_file(tmp_path, body="", head=""):
@@ -273,6 +276,69 @@ def test_stored_runs_of_the_wrong_shape_are_redone(tmp_path):
     assert "(3 run now, 1 from a previous pass)" in out
 
 
+def test_a_changed_profile_flies_its_runs_again(tmp_path):
+    # the base's own profiles/aerosonde.toml, which its 6-DOF runs fly
+    (tmp_path / "profiles").mkdir()
+    profile = tmp_path / "profiles" / "aerosonde.toml"
+    designed = (ROOT / "aircraft" / "profiles" / "aerosonde.toml").read_text()
+    profile.write_text(designed)
+    (tmp_path / "base.toml").write_text((SCENARIOS / "encounters" / "head_on.toml").read_text())
+    sweeps = {}
+    for mode in ("6dof", "unicycle"):
+        sweeps[mode] = tmp_path / f"{mode}.toml"
+        sweeps[mode].write_text(f'name = "m{mode}"\nbase = "base.toml"\nmode = "{mode}"\nseeds = 1\nset = ["simulation.duration_s=5"]\n')
+
+    def ran(mode):
+        campaign = load_sweep(sweeps[mode])
+        rows, now = run_campaign(campaign, tmp_path / "out" / mode, LocalExecutor(1), with_linear=False)
+        return now, rows[0]
+
+    assert ran("6dof")[0] == 1 and ran("unicycle")[0] == 1
+    assert ran("6dof")[0] == 0  # unchanged: read back
+    assert "turn_ki = 0.4461\n" in designed
+    profile.write_text(designed.replace("turn_ki = 0.4461\n", "turn_ki = 0.3\n"))
+    now, row = ran("6dof")
+    assert now == 1 and row["status"] == "completed"  # flown again with the gain as the file says now
+    assert ran("6dof")[0] == 0
+    profile.write_text(profile.read_text().replace('description = "', 'description = "edited: '))
+    assert ran("6dof")[0] == 0  # a flight does not read the description
+    assert ran("unicycle")[0] == 0  # nor a unicycle run any profile: its keys are as before
+
+
+def test_swept_values_are_printed_with_every_digit(tmp_path):
+    path = tmp_path / "k.toml"
+    path.write_text(f'name = "k"\nbase = "{CROSSING}"\nseeds = 1\nset = ["simulation.duration_s=20"]\n[grid]\n"law.K_per_s" = [0.3, 0.6155, 0.616]\n')
+    code, out, err = cli("sweep", path, "--out", tmp_path, "--workers", "1")
+    assert code == 0, err
+    report = (tmp_path / "k" / "report.md").read_text()
+    for text in (out, report):
+        firsts = [line.split()[0] for line in text.splitlines() if line.startswith("0.")]
+        assert firsts == ["0.3", "0.6155", "0.616"], text  # 0.6155 and 0.616 are two design points, not 0.616 twice
+
+
+UNGUARDED = """\
+import harness
+
+harness.sweep({sweep!r}, workers=2, out={out!r}, progress=False)  # no `if __name__ == "__main__":`
+"""
+
+
+def test_a_pool_broken_by_an_unguarded_script_names_the_guard(tmp_path):
+    path = _sweep_file(tmp_path)
+    script = tmp_path / "unguarded.py"
+    script.write_text(UNGUARDED.format(sweep=str(path), out=str(tmp_path / "out")))
+    r = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 1
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith("harness.campaigns.executors.CampaignAborted: a worker process died"), r.stderr
+    assert f'{script} has no `if __name__ == "__main__":` guard' in last
+    # the same script guarded runs
+    body = UNGUARDED.format(sweep=str(path), out=str(tmp_path / "out")).replace("harness.sweep(", 'if __name__ == "__main__":\n    harness.sweep(')
+    script.write_text(body)
+    r = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+
+
 # -- cluster addresses --------------------------------------------------------
 
 class _Silent(socketserver.BaseRequestHandler):
@@ -353,7 +419,7 @@ def measured():
 
 def test_every_shipped_scenario_holds_its_baseline(measured):
     verdicts = compare(read_baselines(), measured)
-    assert len(verdicts) == len(BASELINE_MODES) * len(shipped_scenarios())
+    assert len(verdicts) == len(BASELINE_MODES) * len(scenario_files(SCENARIOS))
     assert all(v.ok for v in verdicts), [v for v in verdicts if not v.ok]
 
 

@@ -76,6 +76,27 @@ def test_profiles_load_through_the_same_path(tmp_path):
     assert str(path) in err.value.render() and "not UTF-8" in err.value.render()
 
 
+def test_a_missing_profile_file_is_named_with_its_article(tmp_path):
+    from harness.config.profiles import load_profile_file
+    from harness.config.schema import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        load_profile_file(tmp_path / "ghost.toml")
+    assert f"{tmp_path / 'ghost.toml'}: no such file (expected an aircraft profile file)" in err.value.render()
+    code, _, err = cli("check", tmp_path / "ghost.toml")
+    assert code == 2 and "(expected a scenario (.toml) or summary (.json) file)" in err
+
+
+def test_an_unknown_agent_defaults_key_has_a_did_you_mean(tmp_path):
+    path = tmp_path / "defaults.toml"
+    path.write_text(HEAD_ON.read_text().replace("v_max_mps = 1.0\n", "vmax_mps = 1.0\n", 1))
+    code, _, err = cli("check", path)
+    assert code == 2, err
+    assert f'{path}: agent_defaults.vmax_mps: unknown key (did you mean "v_max_mps"?); allowed keys: radius_m, v_min_mps' in err
+    code, _, err = cli("check", HEAD_ON, "--set", "agent_defaults.aircraf=c172p")
+    assert code == 2 and 'agent_defaults.aircraf (set by --set): unknown key (did you mean "aircraft"?)' in err, err
+
+
 def test_bench_arguments_are_checked():
     for args in (["--sizes", "0"], ["--repeats", "0"], ["--duration", "-5"]):
         code, _, err = cli("bench", "6dof", *args)

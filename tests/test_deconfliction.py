@@ -1,4 +1,4 @@
-"""Eq. 7-10: weights, avoidance turn rate and speed, by hand; parameter validation."""
+"""Eq. 7-10: weights, avoidance turn rate and speed, by hand; the law's own constraint on Ra."""
 
 import math
 
@@ -6,30 +6,31 @@ import numpy as np
 import pytest
 
 from controllers.barrier import beta
-from controllers.deconfliction import (
-    AvoidanceParams,
-    DeconflictionParams,
-    avoidance_weight,
-    deconfliction_command,
-    navigation_only_command,
-)
-from controllers.navigation import NavigationGains
-from controllers.params import ParameterError
+from controllers.deconfliction import Roelofsen2015, avoidance_weight, navigation_only, roelofsen2015
+from controllers.lawkit import LawInputs
 from controllers.sensing import Perception, SensorParams
+from harness.config.schema import Problem, build
 
 ALPHA = 5 * math.pi / 8
-PAPER = DeconflictionParams(
-    navigation=NavigationGains(K_per_s=0.6, Kp=20.0, Rp_m=1.0),
-    sensor=SensorParams(Rs_m=30.0, alpha_s_rad=ALPHA),
-    avoidance=AvoidanceParams(Ra_m=4.0, v_min_mps=0.8, v_max_mps=1.0),
-)
+SENSOR = SensorParams(Rs_m=30.0, alpha_s_rad=ALPHA)
+PAPER = Roelofsen2015(Ra_m=4.0)
+
+
+def inputs(theta, theta_t, perception, v_min_mps=0.8, v_max_mps=1.0, K_per_s=0.6, sensor=SENSOR) -> LawInputs:
+    """What the harness gives a law, for the paper's parameters (K 0.6, speeds 0.8 to 1, Rs 30 m)."""
+    n = len(theta)
+    return LawInputs(
+        theta_rad=np.asarray(theta, dtype=float), theta_t_rad=np.asarray(theta_t, dtype=float), perception=perception,
+        v_min_mps=np.full(n, v_min_mps), v_max_mps=np.full(n, v_max_mps), K_per_s=K_per_s, sensor=sensor,
+        time_s=0.0, period_s=0.05,
+    )
 
 
 def _one(bearing, distance, theta=0.0, theta_t=0.0, params=PAPER):
     perception = Perception(
         i=np.array([0]), j=np.array([1]), bearing_rad=np.array([bearing]), distance_m=np.array([distance])
     )
-    return deconfliction_command(np.array([theta, 0.0]), np.array([theta_t, 0.0]), perception, params)
+    return roelofsen2015(inputs([theta, 0.0], [theta_t, 0.0], perception), params)
 
 
 def test_weight_is_one_in_front_inside_ra_and_zero_at_the_edges():
@@ -76,7 +77,7 @@ def test_weights_sum_in_turn_rate_but_max_in_speed():
     perception = Perception(
         i=np.array([0, 0]), j=np.array([1, 2]), bearing_rad=np.array([0.0, 0.2]), distance_m=np.array([10.0, 20.0])
     )
-    u, v, w_max = deconfliction_command(np.zeros(3), np.zeros(3), perception, PAPER)
+    u, v, w_max = roelofsen2015(inputs(np.zeros(3), np.zeros(3), perception), PAPER)
     w1, w2 = beta(20.0 / 26.0), beta(10.0 / 26.0)
     assert u[0] == pytest.approx(-math.pi * (w1 / 10.0 + w2 / 20.0), rel=1e-13)
     assert w_max[0] == pytest.approx(w1)
@@ -91,23 +92,22 @@ def test_contact_gives_a_finite_hard_right_turn():
 
 def test_navigation_only_ignores_what_it_senses():
     perception = Perception(i=np.array([0]), j=np.array([1]), bearing_rad=np.array([0.0]), distance_m=np.array([2.0]))
-    u, v, w = navigation_only_command(np.zeros(2), np.array([0.5, 0.0]), perception, PAPER)
+    u, v, w = navigation_only(inputs(np.zeros(2), [0.5, 0.0], perception), PAPER)
     np.testing.assert_allclose(u, [0.3, 0.0])
     np.testing.assert_array_equal(v, [1.0, 1.0])
     np.testing.assert_array_equal(w, [0.0, 0.0])
 
 
-@pytest.mark.parametrize(
-    "make, name",
-    [
-        (lambda: AvoidanceParams(v_min_mps=1.2, v_max_mps=1.0), "v_max_mps"),
-        (lambda: AvoidanceParams(v_min_mps=0.0), "v_min_mps"),
-        (lambda: AvoidanceParams(Ra_m=-1.0), "Ra_m"),
-        (lambda: DeconflictionParams(avoidance=AvoidanceParams(Ra_m=30.0)), "Ra_m"),
-        (lambda: DeconflictionParams(avoidance=AvoidanceParams(Ra_m=31.0)), "Ra_m"),
-    ],
-)
-def test_invalid_parameters_are_rejected(make, name):
-    with pytest.raises(ParameterError) as err:
-        make()
-    assert err.value.name == name
+@pytest.mark.parametrize("Ra_m, Rs_m", [(30.0, 30.0), (31.0, 30.0), (4.0, [30.0, 3.0])])
+def test_ra_at_or_beyond_rs_is_refused(Ra_m, Rs_m):
+    # Ra < Rs for every agent: at Ra = Rs the distance barrier divides by zero
+    (name, value, expected), = Roelofsen2015(Ra_m=Ra_m).checks(SensorParams(Rs_m=Rs_m))
+    assert name == "Ra_m" and value == Ra_m and expected.startswith("a number < sensing.Rs_m")
+    assert list(Roelofsen2015(Ra_m=29.0).checks(SensorParams(Rs_m=30.0))) == []
+
+
+def test_a_negative_ra_is_refused_by_its_declaration():
+    problems: list[Problem] = []
+    assert build(Roelofsen2015, {"Ra_m": -1.0}, "law", problems) is None
+    assert [(p.key, p.value) for p in problems] == [("law.Ra_m", -1.0)]
+    assert "a number >= 0" in problems[0].expected

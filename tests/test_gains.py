@@ -128,10 +128,37 @@ def test_profile_gains_round_trip(tmp_path):
 def test_gains_cli_rejects_bad_input():
     code, _, err = cli("gains", "no_such_aircraft")
     assert code == 2 and "no_such_aircraft" in err
-    code, _, err = cli("gains", "aerosonde", "--set", "roll_kpp=1")
-    assert code == 2 and "roll_kpp" in err and "roll_kp" in err
-    code, _, err = cli("gains", "aerosonde", "--set", "roll_kp=-1")
-    assert code == 2 and ">= 0" in err
+
+
+@pytest.mark.parametrize(
+    "item, message",
+    [
+        ("roll_kpp=1", '--set: roll_kpp: unknown key (did you mean "roll_kp"?); allowed keys: turn_ki, roll_kp'),
+        ("rol_kp=0.5", '--set: rol_kp: unknown key (did you mean "roll_kp"?)'),
+        ("roll_kp=-1", "--set: roll_kp: got -1; expected a number >= 0 and <= 1e+06 (1/rad)"),
+        ("roll_kp=true", "--set: roll_kp: got true; expected a number"),
+        ("roll_kp", "--set: roll_kp: missing; expected NAME=VALUE"),
+        # the profile's own bounds: a pitch limit of 0 or beyond the vertical is no limit
+        ("pitch_max_deg=0", "--set: pitch_max_deg: got 0; expected a number > 0 and < 90 (deg)"),
+        ("pitch_max_deg=100", "--set: pitch_max_deg: got 100; expected a number > 0 and < 90 (deg)"),
+    ],
+)
+def test_gains_set_is_checked_as_the_profiles_gains_are(tmp_path, item, message):
+    code, out, err = cli("gains", "aerosonde", "--set", item, "--out", tmp_path)
+    assert code == 2 and message in err and "Traceback" not in err, err
+    assert out == "" and not any(tmp_path.iterdir())  # refused before anything is judged or written
+
+
+def test_gains_write_with_a_gain_set_by_hand_says_so(tmp_path):
+    profile = tmp_path / "profiles" / "aerosonde.toml"
+    profile.parent.mkdir()
+    shutil.copy(PROFILE_DIR / "aerosonde.toml", profile)
+    code, out, err = cli("gains", profile, "--write", "--set", "roll_kp=0.5", "--out", tmp_path / "out")
+    assert code == 0, out + err
+    header = next(line for line in profile.read_text().splitlines() if line.startswith("[gains]"))
+    assert header.endswith("# designed by `harness gains aerosonde --write` from [design], with roll_kp set by hand")
+    # the shipped gains are the designed ones (test_shipped_gains_are_the_designed_gains): all but the one set by hand
+    assert load_profile_file(profile).gains == dataclasses.replace(load_profile("aerosonde").gains, roll_kp=0.5)
 
 
 def test_gains_cli_writes_a_report(tmp_path):

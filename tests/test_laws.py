@@ -8,17 +8,19 @@ import shutil
 import subprocess
 import sys
 
+from dataclasses import dataclass, make_dataclass
+
 import numpy as np
 import pytest
 
-from controllers.deconfliction import AvoidanceParams, DeconflictionParams, deconfliction_command, navigation_only_command
-from controllers.lawkit import law, parameter
-from controllers.navigation import NavigationGains, target_heading
+from controllers.deconfliction import Roelofsen2015, navigation_only, roelofsen2015
+from controllers.lawkit import LawInputs, law, parameter
+from controllers.navigation import target_heading
 from controllers.sensing import SensorParams, sense
 from harness.config.laws import installed_laws, resolve_law
 from harness.config.scenario import load_scenario, scenario_from_table
 from harness.config.schema import ConfigError
-from harness.sim.guidance import Guidance
+from harness.sim.guidance import Guidance, LawFailure
 from harness.sim.setup import prepare_run
 
 from conftest import FAST, ROOT, SCENARIOS, cli
@@ -46,9 +48,9 @@ def _random_airspace(seed: int, n: int, kind: str):
             "sensing": {"Rs_m": float(rng.uniform(12, 40)), "alpha_s_deg": float(rng.uniform(90, 179))}}
 
 
-@pytest.mark.parametrize("kind, old", [("roelofsen2015", deconfliction_command), ("navigation_only", navigation_only_command)])
+@pytest.mark.parametrize("kind, function", [("roelofsen2015", roelofsen2015), ("navigation_only", navigation_only)])
 @pytest.mark.parametrize("seed", range(8))
-def test_a_shipped_law_through_the_plugin_path_commands_exactly_what_the_direct_call_did(kind, old, seed):
+def test_a_shipped_law_through_the_plugin_path_commands_exactly_what_the_direct_call_does(kind, function, seed):
     setup = prepare_run(scenario_from_table(_random_airspace(seed, 7, kind)))
     a, s = setup.agents, setup.flown
     rng = np.random.default_rng(100 + seed)
@@ -58,18 +60,19 @@ def test_a_shipped_law_through_the_plugin_path_commands_exactly_what_the_direct_
     guidance = Guidance(setup)  # the one place the harness calls a law
     command = guidance.command(q, theta, (i, j, np.hypot(*(q[j] - q[i]).T)), step=0)
 
-    params = DeconflictionParams(  # the parameters as the harness built them before laws were plugins
-        navigation=NavigationGains(K_per_s=s.law.K_per_s, Kp=s.law.Kp, Rp_m=s.law.Rp_m),
-        sensor=SensorParams(Rs_m=s.sensing.Rs_m, alpha_s_rad=math.radians(s.sensing.alpha_s_deg)),
-        avoidance=AvoidanceParams(Ra_m=s.law.params.Ra_m, v_min_mps=a.v_min_mps, v_max_mps=a.v_max_mps),
-    )
-    perception = sense(q, theta, a.radius_m, np.concatenate((i, j)), np.concatenate((j, i)), params.sensor)
+    # the law called directly, on inputs built here from the scenario's keys
+    sensor = SensorParams(Rs_m=s.sensing.Rs_m, alpha_s_rad=math.radians(s.sensing.alpha_s_deg))
+    perception = sense(q, theta, a.radius_m, np.concatenate((i, j)), np.concatenate((j, i)), sensor)
     q_o, q_d = guidance.leg_ends
-    theta_t = target_heading(q, q_o, q_d, params.navigation.Kp, params.navigation.Rp_m)
-    u, v, w_max = old(theta, theta_t, perception, params)
+    theta_t = target_heading(q, q_o, q_d, s.law.Kp, s.law.Rp_m)
+    inputs = LawInputs(
+        theta_rad=theta, theta_t_rad=theta_t, perception=perception, v_min_mps=a.v_min_mps.copy(), v_max_mps=a.v_max_mps.copy(),
+        K_per_s=s.law.K_per_s, sensor=sensor, time_s=0.0, period_s=1.0 / s.sensing.rate_hz,
+    )
+    u, v, w_max = function(inputs, Roelofsen2015(Ra_m=s.law.params.Ra_m))
     if kind == "roelofsen2015":
         assert len(perception.i) > 0 and w_max.max() > 0  # the avoidance term is exercised
-    # exactly: the plugin path must not change a bit of any command
+    # exactly: the plugin path (read-only views, copies of what the law returns) must not change a bit of any command
     np.testing.assert_array_equal(command.u_rad_s, u)
     np.testing.assert_array_equal(command.v_mps, v)
     np.testing.assert_array_equal(command.w_max, w_max)
@@ -181,6 +184,177 @@ def test_a_law_that_commands_nan_ends_the_run_naming_the_agent_and_time(tmp_path
     assert "law test_laws:nan_for_the_second_agent commanded a non-finite turn rate" in summary["failure"]["cause"]
     # the agents sense each other at Rs = 30 m surface distance, 32 m apart: (100 - 32) / 2 s in
     assert summary["failure"]["time_s"] == pytest.approx(34.0, abs=0.05)  # one law period (20 Hz): the law acts at law steps
+
+
+def _zeros(inputs):
+    return np.zeros(inputs.n)
+
+
+@law()
+def raises(inputs, params):
+    """A broken law: raises."""
+    raise RuntimeError("out of ideas")
+
+
+@law()
+def w_of_three(inputs, params):
+    """A broken law: w_max of three values, whatever the fleet."""
+    return _zeros(inputs), inputs.v_max_mps, np.zeros(3)
+
+
+@law()
+def scalar_speed(inputs, params):
+    """A broken law: one speed for all."""
+    return _zeros(inputs), 1.0, _zeros(inputs)
+
+
+@law()
+def two_values(inputs, params):
+    """A broken law: no w_max."""
+    return _zeros(inputs), inputs.v_max_mps
+
+
+@law()
+def words(inputs, params):
+    """A broken law: a speed that is not a number."""
+    return _zeros(inputs), ["fast"] * inputs.n, _zeros(inputs)
+
+
+@law(initial_state=lambda n, params: 0)
+def stateful_three_values(inputs, params, state):
+    """A broken stateful law: no new state."""
+    return _zeros(inputs), inputs.v_max_mps, _zeros(inputs)
+
+
+def _no_state(n, params):
+    raise KeyError("no state for you")
+
+
+@law(initial_state=_no_state)
+def state_that_fails(inputs, params, state):
+    """A broken stateful law: its initial state raises."""
+    return _zeros(inputs), inputs.v_max_mps, _zeros(inputs), state
+
+
+@law()
+def shrinks_vmax(inputs, params):
+    """A broken law: flies 1 % slower by shrinking the speed band it was given, in place."""
+    v = inputs.v_max_mps
+    v *= 0.99
+    return _zeros(inputs), v, _zeros(inputs)
+
+
+@pytest.mark.parametrize(
+    "kind, cause",
+    [
+        ("raises", "raised RuntimeError: out of ideas"),
+        ("w_of_three", "returned a w_max of shape (3,); expected one value per agent, (2,)"),
+        ("scalar_speed", "returned a speed of shape (); expected one value per agent, (2,)"),
+        ("two_values", "returned 2 values; expected a tuple (u, v, w_max)"),
+        ("words", "returned a speed that is not numbers"),
+        ("stateful_three_values", "returned 3 values; expected a tuple (u, v, w_max, state)"),
+        ("state_that_fails", "raised KeyError: 'no state for you'"),
+        ("shrinks_vmax", "raised ValueError: output array is read-only"),
+    ],
+)
+def test_a_law_that_raises_or_returns_the_wrong_shape_ends_the_run_with_a_failure_report(tmp_path, head_on_without_ra, kind, cause):
+    code, out, err = cli("run", head_on_without_ra, "--out", tmp_path, "--no-record", *SET_FAST, "--set", f"law.kind=test_laws:{kind}")
+    assert code == 1 and "Traceback" not in err, err
+    summary = json.loads((tmp_path / "paper_head_on" / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["time"]["ended_by"] == "failure"
+    failure = summary["failure"]
+    # the first law step; a failure of the whole step names the first agent flying
+    assert failure["time_s"] == 0.0 and failure["agent"] == "west"
+    assert failure["cause"].startswith(f"law test_laws:{kind} {cause}"), failure["cause"]
+    assert "RUN FAILED: agent west at t = 0.000 s" in out
+
+
+@dataclass(frozen=True)
+class Written:
+    array: str = parameter("v_max_mps", doc="the input array the law writes into: a LawInputs field, or perception.FIELD")
+
+
+@law(Written)
+def writes_its_inputs(inputs, params):
+    """A broken law: overwrites one of its input arrays."""
+    holder, _, name = params.array.rpartition(".")
+    target = getattr(inputs.perception if holder else inputs, name)
+    target[...] = 0
+    return _zeros(inputs), inputs.v_max_mps, _zeros(inputs)
+
+
+@pytest.mark.parametrize(
+    "array", ["v_max_mps", "v_min_mps", "theta_rad", "theta_t_rad", "perception.i", "perception.j", "perception.bearing_rad", "perception.distance_m"]
+)
+def test_a_law_cannot_write_into_the_harness_arrays(head_on_without_ra, array):
+    setup = prepare_run(load_scenario(head_on_without_ra, ["law.kind=test_laws:writes_its_inputs", f'law.array="{array}"']))
+    a = setup.agents
+    before = {k: getattr(a, k).copy() for k in ("v_min_mps", "v_max_mps")}
+    guidance = Guidance(setup)
+    q, theta = np.array([[-5.0, 0.0], [5.0, 0.0]]), np.array([0.0, np.pi])  # 8 m apart, nose to nose: each senses the other
+    for step in (0, 1):  # the law fails at the first step; the arrays are as they were, every step
+        with pytest.raises(LawFailure) as failed:
+            guidance.command(q, theta, (np.array([0]), np.array([1]), np.array([10.0])), step=step)
+        assert "raised ValueError: assignment destination is read-only" in failed.value.cause
+        assert len(guidance.measured[-1].i) == 2  # what it sensed was there to overwrite
+        for k, values in before.items():
+            np.testing.assert_array_equal(getattr(a, k), values)
+        np.testing.assert_array_equal(theta, [0.0, np.pi])
+        np.testing.assert_array_equal(guidance.measured[-1].distance_m, [8.0, 8.0])
+
+
+# -- what a law's parameters may be ---------------------------------------------------------
+
+def _declare(annotation, **options):
+    """``law(P)`` for P with one field ``x: annotation = parameter(**options)``."""
+    P = make_dataclass("P", [("x", annotation, parameter(**options))], frozen=True)
+    return law(P)
+
+
+@pytest.mark.parametrize(
+    "annotation, options, why",
+    [
+        (list, {}, "P.x: list: not a type a scenario key holds"),
+        (dict[str, float], {}, "not a type a scenario key holds"),
+        (int | str, {}, "only an optional one (X | None) is supported"),
+        (tuple, {}, "a tuple needs its item types"),
+        (tuple[list, ...], {}, "P.x: list: not a type"),
+        (np.ndarray, {}, "ndarray: not a type"),
+        # a scaled value is multiplied by a float factor: an int would arrive as a float (3 -> 150.0)
+        (int, {"default": 3, "scale": "length"}, "P.x: int with scale=: only a float scales"),
+        (int | None, {"scale": "rate"}, "int with scale="),
+        (tuple[int, ...], {"scale": "length"}, "int with scale="),
+        (bool, {"scale": "time"}, "bool with scale="),
+    ],
+)
+def test_a_parameter_type_the_schema_cannot_read_is_refused_where_it_is_declared(annotation, options, why):
+    with pytest.raises(TypeError) as refused:
+        _declare(annotation, **options)
+    assert why in str(refused.value)
+
+
+@pytest.mark.parametrize(
+    "annotation, options",
+    [(float, {"scale": "length"}), (float | None, {"scale": "speed"}), (tuple[float, float], {"scale": "length"}),
+     (tuple[tuple[float, float], ...], {"scale": "length"}), (int, {}), (bool, {}), (str, {}), (tuple[str, ...], {}), (int | None, {})],
+)
+def test_the_parameter_types_the_schema_reads_are_accepted(annotation, options):
+    assert _declare(annotation, **options)(lambda inputs, params: None).__law__.params.__name__ == "P"
+
+
+def test_a_law_with_an_unreadable_parameter_is_a_bad_kind_not_a_traceback(tmp_path, monkeypatch, head_on_without_ra):
+    (tmp_path / "law_with_a_list.py").write_text(
+        "from dataclasses import dataclass\n"
+        "from controllers.lawkit import law, parameter\n\n"
+        "@dataclass(frozen=True)\nclass P:\n    xs: list = parameter(doc='a list')\n\n"
+        "@law(P)\ndef listy(inputs, params):\n    return None\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    code, _, err = cli("check", head_on_without_ra, "--set", "law.kind=law_with_a_list:listy", "--set", "law.xs=[1, 2]")
+    assert code == 2 and "Traceback" not in err, err
+    assert "law.kind (set by --set): got \"law_with_a_list:listy\"" in err and "P.xs: list: not a type a scenario key holds" in err
+    code, out, err = cli("reference", "--law", "law_with_a_list:listy")
+    assert code == 2 and "P.xs: list" in err and "<class" not in out + err
 
 
 # -- an external law package --------------------------------------------------------------

@@ -161,7 +161,13 @@ def test_find_profile_names_what_it_searched(tmp_path):
         ("", ["profiles.aerosonde.envelope.cruise_mps=40"], "profiles.aerosonde.envelope.cruise_mps", "expected a number in [v_min_mps, v_max_mps] = [19, 32]"),
         ("", ['profiles.aerosonde.model.source="bundled"'], "profiles.aerosonde.model", "not overridable"),
         ("", ['agents[0].profile.name="c172p"'], "agents[0].profile.name", "not overridable"),
-        ("", ["profiles.c172p.gains.roll_kp=1"], "profiles.c172p", "overrides an aircraft no agent flies"),
+        ("", ["profiles.c172p.gains.roll_kp=1"], "profiles.c172p (set by --set)", "overrides an aircraft no agent flies (the agents fly"),
+        ("", ["profiles.aerosnde.gains.roll_kp=0.7"], "profiles.aerosnde (set by --set)", 'overrides an aircraft no agent flies (did you mean "aerosonde"?)'),
+        ("", ["agents[0].profile.gain.roll_kp=0.7"], "agents[0].profile.gain (set by --set)", 'unknown key (did you mean "gains"?)'),
+        ("[profiles.aerosonde.envelope]\nbank_max_deg = 80.0\n", [], "profiles.aerosonde.envelope.bank_max_deg",
+         "got 80.0; expected a number < limits.max_bank_deg (75) (deg)"),
+        ("", ["profiles.aerosonde.limits.max_bank_deg=40"], "profiles.aerosonde.envelope.bank_max_deg", "got 40.0; expected a number < limits.max_bank_deg (40) (deg)"),
+        ("", ["agents[1].profile.envelope.bank_max_deg=75"], "agents[1].profile.envelope.bank_max_deg (set by --set)", "expected a number < limits.max_bank_deg (75)"),
         ("", ["agents[0].profile=3"], "agents[0].profile", "a table of profile keys"),
     ],
 )
@@ -173,6 +179,35 @@ def test_bad_aircraft_and_overrides_exit_2_naming_file_and_key_path(tmp_path, ex
         assert f"{scenario}: {key}" in err and message in err, err
         assert "Traceback" not in err
     assert not (tmp_path / "never").exists()
+
+
+def test_a_commanded_bank_at_the_loss_of_control_bank_is_refused_in_a_profile_file(tmp_path):
+    # at the limit, every turn flown at the commanded bank would count as a loss of control
+    path = write_profile(tmp_path, "steepsonde", envelope={"bank_max_deg": 75.0})
+    with pytest.raises(ConfigError) as err:
+        load_profile("steepsonde", (tmp_path, PACKAGE_DIR))
+    assert f"{path}: envelope.bank_max_deg: got 75.0; expected a number < limits.max_bank_deg (75) (deg)" in err.value.render()
+    write_profile(tmp_path, "steadysonde", envelope={"bank_max_deg": 74.5})
+    assert load_profile("steadysonde", (tmp_path, PACKAGE_DIR)).envelope.bank_max_deg == 74.5
+
+
+def test_profile_overrides_in_a_unicycle_run_are_said_to_change_nothing_flown(tmp_path):
+    # applied or refused, never ignored: valid overrides are accepted, and the commands say
+    # that no aircraft flies them
+    sets = ["--set", "profiles.aerosonde.gains.roll_kp=0.5", "--set", "agents[1].profile.gains.turn_ki=0.3"]
+    note = ("note: the profile overrides (profiles.aerosonde.gains.roll_kp, agents[1].profile.gains.turn_ki) are valid, "
+            "but affect only 6dof and twin runs: a unicycle run flies no aircraft")
+    code, out, err = cli("check", HEAD_ON, *sets)
+    assert code == 0 and "ok for unicycle" in out and note in err, err
+    code, out, err = cli("run", HEAD_ON, *sets, "--set", "simulation.tick_rate_hz=20", "--out", tmp_path, "--no-record")
+    assert code == 0 and note in err, err
+    code, out, err = cli("check", HEAD_ON, *sets, "--mode", "6dof")
+    assert code == 0 and "note:" not in err and "overridden for all: gains.roll_kp" in out
+    code, _, err = cli("check", HEAD_ON)
+    assert code == 0 and err == ""
+    extra = "[profiles.aerosonde.gains]\nroll_kp = 0.7\n"  # from the file as from --set
+    code, _, err = cli("check", write_scenario(tmp_path / "s", extra=extra))
+    assert code == 0 and "note: the profile overrides (profiles.aerosonde.gains.roll_kp) are valid" in err
 
 
 def test_an_unknown_aircraft_lists_the_profiles_and_the_directories_searched(tmp_path, monkeypatch):
@@ -257,6 +292,25 @@ def test_a_summary_flies_its_recorded_profiles_after_the_profile_file_is_gone(tm
     # the scenario file itself, without its summary, no longer finds the profile
     code, _, err = cli("check", scenario)
     assert code == 2 and 'agent_defaults.aircraft: got "mysonde"' in err
+
+
+def test_a_unicycle_summary_of_an_aircraft_off_the_search_path_reruns_from_its_record(tmp_path):
+    # a unicycle run flies no aircraft, but loading its scenario finds every one: the summary
+    # records them, so a rerun needs neither --aircraft-path nor the profile file
+    profile = write_profile(tmp_path / "acft", "myplane", gains={"roll_kp": 0.5})
+    scenario = write_scenario(tmp_path / "scen", "myplane")
+    code, _, err = cli("run", scenario, "--aircraft-path", tmp_path / "acft", "--out", tmp_path / "o", "--no-record")
+    assert code == 0, err
+    first = tmp_path / "o" / "paper_head_on" / "summary.json"
+    original = json.loads(first.read_text())
+    assert original["aircraft"]["myplane"]["file"] == str(profile)
+    assert original["aircraft"]["myplane"]["profile"]["gains"]["roll_kp"] == 0.5
+    code, _, err = cli("run", first, "--out", tmp_path / "again", "--no-record")
+    assert code == 0, err
+    assert flown_figures(summary_of(tmp_path / "again")) == flown_figures(original)  # bit for bit
+    profile.unlink()
+    code, out, err = cli("check", first, "--mode", "6dof")  # and in 6-DOF it flies the recorded profile
+    assert code == 0 and f"profile {profile} as the summary recorded it" in out, err
 
 
 def test_a_tampered_recorded_profile_is_checked_like_a_profile_file(tmp_path):

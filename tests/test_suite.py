@@ -3,14 +3,17 @@ and the pytest plugin (``pytest --harness-suite DIR``), flown for real on two sh
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
+import time
 import xml.etree.ElementTree as ET
 from importlib.metadata import entry_points
 
 import pytest
 
+from harness.campaigns.baseline import Verdict, diff_table, judge
 from harness.campaigns.junit import JunitCase, junit_xml
 from harness.campaigns.suite import default_baselines, suite_cases
 from harness.config.schema import ConfigError
@@ -170,6 +173,65 @@ def test_a_scenario_without_a_baseline_fails_saying_how_to_record_it(suite_copy,
     assert not (tmp_path / "none").exists()  # check writes no baseline
 
 
+@pytest.mark.parametrize(
+    "key, text, expected",
+    [
+        # JSON reads NaN and 1e400 (infinity) as numbers: neither is a margin the check can compare
+        ("min_margin_m", "NaN", "unicycle.min_margin_m: got nan; expected a finite number, or null for a fleet of one"),
+        ("min_margin_m", "-1e400", "unicycle.min_margin_m: got -inf; expected a finite number, or null for a fleet of one"),
+        ("min_margin_m", "true", "unicycle.min_margin_m: got true; expected a finite number, or null for a fleet of one"),
+        ("step", "5", "unicycle.step: got 5; expected null or a table with converged = true or false"),
+        ("step", '{"converged": "yes"}', 'unicycle.step.converged: got "yes"; expected true or false'),
+        ("step", "{}", "unicycle.step.converged: missing; expected true or false"),
+    ],
+)
+def test_a_baseline_with_a_value_the_check_cannot_read_is_bad_input(suite_copy, key, text, expected):
+    path = suite_copy / "baselines" / "head_on.json"
+    record = _baseline(suite_copy, "head_on")
+    record["unicycle"][key] = "PLACEHOLDER"
+    path.write_text(json.dumps(record).replace('"PLACEHOLDER"', text))
+    code, out, err = cli("baseline", "check", "--scenarios", suite_copy, "--workers", "1")
+    assert code == 2 and out == "", err
+    assert err == f"{path}: {expected} (re-record it with harness baseline update)\n"
+
+
+def test_a_recorded_margin_of_zero_fails_a_drop_in_metres():
+    base = {"status": "completed", "min_margin_m": 0.0, "intrusions": 1, "all_arrived": True, "expect_passed": True}
+    verdict = judge("x", "unicycle", base, base | {"min_margin_m": -0.25})
+    assert verdict.problem == "margin dropped by 0.250 m from the recorded 0 m (tolerance 1 % of it: none)"
+    assert judge("x", "unicycle", base, base).ok and judge("x", "unicycle", base, base | {"min_margin_m": 0.5}).ok
+    assert "FAIL: margin dropped by 0.250 m" in diff_table([verdict], {"x": {"unicycle": base}})
+
+
+def test_control_characters_in_a_name_do_not_shift_its_row():
+    verdicts = [Verdict(name, "unicycle", 1.0, 1.0, 0, 0, "") for name in ("plain", "red\x1b[31m", "tab\tbed")]
+    lines = diff_table(verdicts, {}).splitlines()
+    assert len({len(line) for line in lines}) == 1, lines  # every column where the header puts it
+    assert lines[3].startswith("red\\x1b[31m ") and lines[4].startswith("tab\\tbed ")
+
+
+@pytest.mark.parametrize("action", ["update", "check"])
+def test_a_baselines_path_that_is_a_file_is_refused_before_anything_flies(suite_copy, action):
+    started = time.monotonic()
+    code, out, err = cli("baseline", action, "--scenarios", suite_copy, "--baselines", suite_copy / "head_on.toml", "--workers", "1")
+    assert code == 2 and out == ""
+    assert err == f"--baselines: {suite_copy / 'head_on.toml'}: {suite_copy / 'head_on.toml'} is a file; expected a folder\n"
+    code, _, err = cli("baseline", action, "--scenarios", suite_copy, "--baselines", suite_copy / "head_on.toml" / "b", "--workers", "1")
+    assert code == 2 and f"{suite_copy / 'head_on.toml'} is a file; expected a folder" in err
+    assert time.monotonic() - started < 10.0  # checked, not flown (the suite flies for longer)
+
+
+def test_a_junit_path_below_a_file_is_refused_before_anything_flies(suite_copy):
+    junit = suite_copy / "head_on.toml" / "j.xml"
+    started = time.monotonic()
+    code, out, err = cli("baseline", "check", "--scenarios", suite_copy, "--junit", junit, "--workers", "1")
+    assert code == 2 and out == ""
+    assert err == f"--junit: {junit}: {suite_copy / 'head_on.toml'} is a file; expected a file in a folder\n"
+    code, _, err = cli("baseline", "check", "--scenarios", suite_copy, "--junit", suite_copy, "--workers", "1")
+    assert code == 2 and err == f"--junit: {suite_copy}: a folder; expected a file to write\n"
+    assert time.monotonic() - started < 10.0  # checked, not flown
+
+
 def test_a_damaged_baseline_is_bad_input_naming_the_file_and_key(suite_copy):
     path = suite_copy / "baselines" / "head_on.json"
     record = _baseline(suite_copy, "head_on")
@@ -279,6 +341,8 @@ def test_the_plugin_fails_a_changed_margin_with_the_diff_table_also_on_two_worke
         assert "fly it: harness run suite/head_on.toml --mode 6dof --no-record" in r.stdout
         outcomes.append(sorted(line.split(" - ")[0] for line in r.stdout.splitlines() if line.startswith("FAILED")))
         assert "2 failed, 1 passed" in r.stdout.splitlines()[-1]
+        # each failure headed by its scenario and mode, not by the mode alone
+        assert re.search(r"^_+ head_on::6dof _+$", r.stdout, re.MULTILINE) and re.search(r"^_+ crossing::unicycle _+$", r.stdout, re.MULTILINE), r.stdout
     assert outcomes == [["FAILED suite/crossing.toml::unicycle", "FAILED suite/head_on.toml::6dof"]] * 2
 
 
@@ -287,3 +351,55 @@ def test_the_plugin_refuses_an_empty_suite_naming_it(tmp_path):
     r = _pytest(tmp_path, "--harness-suite", "empty")
     assert r.returncode == 4  # pytest's usage error
     assert "ERROR: empty: no scenario files (*.toml) directly in this folder" in r.stderr
+
+
+# -- aircraft kept outside the suite ------------------------------------------
+
+# The head-on flown by "wing", a profile found only on --aircraft-path (the Aerosonde under another name).
+WING_HEAD_ON = _derive(HEAD_ON, ("[agent_defaults]", '[agent_defaults]\naircraft = "wing"'), ("[expect]", '[expect]\nmodes = ["unicycle"]'))
+
+
+@pytest.fixture
+def wing_suite(tmp_path):
+    (tmp_path / "suite").mkdir()
+    (tmp_path / "suite" / "head_on.toml").write_text(WING_HEAD_ON)
+    (tmp_path / "airframes" / "profiles").mkdir(parents=True)
+    profile = (ROOT / "aircraft" / "profiles" / "aerosonde.toml").read_text()
+    (tmp_path / "airframes" / "profiles" / "wing.toml").write_text(_derive(profile, ('\nname = "aerosonde"', '\nname = "wing"')))
+    return tmp_path
+
+
+def test_a_suite_whose_aircraft_are_on_the_aircraft_path_is_recorded_and_checked(wing_suite, monkeypatch):
+    monkeypatch.chdir(wing_suite)
+    code, _, err = cli("baseline", "update", "--scenarios", "suite", "--workers", "1")
+    assert code == 2 and 'agent_defaults.aircraft: got "wing"' in err  # not found without it
+    code, out, err = cli("baseline", "update", "--scenarios", "suite", "--workers", "1", "--aircraft-path", "airframes")
+    assert code == 0, err
+    assert out == "wrote suite/baselines/head_on.json\n"
+    assert _baseline(wing_suite / "suite", "head_on")["unicycle"]["status"] == "completed"
+    code, out, err = cli("baseline", "check", "--scenarios", "suite", "--workers", "1", "--aircraft-path", "airframes")
+    assert code == 0, out + err
+    assert out.splitlines()[-1] == "baseline check: 1 of 1 hold"
+    # what a failure prints to fly it, or to record it, names the directory too
+    code, out, _ = cli("baseline", "check", "--scenarios", "suite", "--workers", "1", "--aircraft-path", "airframes", "--set", "law.Ra_m=2", "--junit", "j.xml")
+    assert code == 1 and "FAIL: margin dropped by" in out
+    assert "fly it: harness run suite/head_on.toml --mode unicycle --no-record --aircraft-path airframes --set law.Ra_m=2" in (wing_suite / "j.xml").read_text()
+    code, out, _ = cli("baseline", "check", "--scenarios", "suite", "--baselines", "none", "--workers", "1", "--aircraft-path", "airframes")
+    assert code == 1
+    assert "record it with harness baseline update --aircraft-path airframes --scenarios suite --baselines none --scenario head_on --mode unicycle" in out
+
+
+def test_the_plugin_finds_a_suites_aircraft_on_its_aircraft_path(wing_suite):
+    assert cli("baseline", "update", "--scenarios", wing_suite / "suite", "--workers", "1", "--aircraft-path", wing_suite / "airframes")[0] == 0
+    r = _pytest(wing_suite, "--harness-suite", "suite", "--harness-aircraft-path", "airframes")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "1 passed" in r.stdout
+    r = _pytest(wing_suite, "--harness-suite", "suite")
+    assert r.returncode == 4 and 'suite/head_on.toml: agent_defaults.aircraft: got "wing"' in r.stderr  # a usage error without it
+    r = _pytest(wing_suite, "--harness-suite", "suite", "--harness-aircraft-path", "nowhere")
+    assert r.returncode == 4 and "--harness-aircraft-path: nowhere: not a directory" in r.stderr
+    # a failure's commands name the directory, as given
+    (wing_suite / "suite" / "baselines" / "head_on.json").unlink()
+    r = _pytest(wing_suite, "--harness-suite", "suite", "--harness-aircraft-path", "airframes")
+    assert r.returncode == 1
+    assert "record it with harness baseline update --aircraft-path airframes --scenarios suite --baselines suite/baselines --scenario head_on --mode unicycle" in r.stdout

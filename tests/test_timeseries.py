@@ -9,7 +9,8 @@ import pytest
 from conftest import cli, scenario_path
 
 import harness.sim.timeseries as collector
-from harness import read_timeseries, run
+from controllers.lawkit import law
+from harness import read_run, read_timeseries, run
 from harness.results.timeseries import COLUMNS, SCHEMA
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -155,6 +156,86 @@ def test_a_broken_parquet_file_is_bad_input(tmp_path):
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     code, _, err = cli("plot", tmp_path / "paper_head_on")
     assert code == 2 and "timeseries.parquet" in err and "Traceback" not in err
+
+
+def test_plot_of_a_run_that_failed_at_t0_is_bad_input(tmp_path):
+    # the c172p does not trim level at 12 km: the run fails at t = 0 and its series has no rows
+    code, _, _ = cli("run", scenario_path("paper_head_on"), "--mode", "6dof", "--out", tmp_path, "--no-record",
+                     "--set", "sixdof.altitude_m=12000", "--set", "agent_defaults.aircraft=c172p")
+    assert code == 1 and read_timeseries(tmp_path / "paper_head_on").empty
+    code, _, err = cli("plot", tmp_path / "paper_head_on")
+    assert code == 2 and "Traceback" not in err
+    assert "the run failed at t = 0: west: trim failed for c172p" in err and "nothing to plot" in err
+    assert not (tmp_path / "paper_head_on" / "track.png").exists()
+
+
+# the Aerosonde with a weak roll loop and a strong turn integrator banks past its 75 deg limit
+DIVERGING = ("profiles.aerosonde.gains.roll_kp=0.15", "profiles.aerosonde.gains.turn_ki=3")
+
+
+def test_a_diverged_run_s_series_holds_the_state_that_ended_it():
+    result = api_run("paper_head_on", "6dof", *DIVERGING)
+    frame, summary = result.timeseries, result.summary
+    failure = summary.failure
+    assert summary.status == "failed" and failure.agent == "east" and "bank" in failure.cause
+    last = frame[frame.tick == frame.tick.max()]
+    assert last.time_s.iloc[0] == failure.time_s  # both tick / tick rate
+    assert last[["turn_rate_cmd_dps", "speed_cmd_mps", "w_max"]].isna().all().all()  # no command at the failing step
+    east = last[last.agent == "east"].iloc[0]
+    assert abs(east.bank_deg) > 75.0  # the bank the failure names (limit 75 deg) is in the file
+    # The separation monitor stops at the step before a divergence (summary.time.ended_s), so
+    # the bound of the rows up to it holds as for a completed run: 2 Vmax / law rate / 2 of slack.
+    upto = frame[frame.time_s <= summary.time.ended_s]
+    slack_m = max(a["v_max_mps"] for a in summary.flown_scenario["agents"]) / summary.time.law_rate_hz
+    assert summary.min_margin_m <= upto.margin_m.min() <= summary.min_margin_m + slack_m
+    assert summary.time.ended_s < failure.time_s == frame.time_s.max()
+
+
+@law()
+def nan_once_sensed(inputs, params):
+    """A broken law: the second agent's turn rate is NaN once anything is sensed."""
+    u = np.zeros(inputs.n)
+    if len(inputs.perception.i):
+        u[1] = np.nan
+    return u, inputs.v_max_mps, np.zeros(inputs.n)
+
+
+def test_a_law_failure_s_step_is_the_series_last_row(tmp_path):
+    no_ra = tmp_path / "head_on.toml"  # the test law takes no Ra_m
+    no_ra.write_text(scenario_path("paper_head_on").read_text().replace("Ra_m = 4.0\n", ""))
+    result = run(no_ra, set=("law.kind=test_timeseries:nan_once_sensed",), progress=False)
+    frame, summary = result.timeseries, result.summary
+    assert summary.status == "failed" and summary.failure.agent == "east"
+    assert frame.time_s.max() == summary.failure.time_s == summary.time.ended_s  # the monitor observed the failing step too
+    assert frame[frame.tick == frame.tick.max()].speed_cmd_mps.isna().all()
+    slack_m = 1.0 / summary.time.law_rate_hz  # 2 x 1 m/s / 20 Hz / 2, as for a completed run
+    assert summary.min_margin_m <= frame.margin_m.min() <= summary.min_margin_m + slack_m
+
+
+def test_plots_of_a_failed_run_say_so(tmp_path, monkeypatch):
+    from harness.output import files
+
+    titles = []
+    save = files.save_figure
+
+    def keep_titles(fig, path):  # the real save, after noting what the figure says
+        titles.append((path.name, fig.axes[0].get_title(), [t.get_text() for t in fig.axes[0].get_legend().get_texts()]))
+        save(fig, path)
+
+    monkeypatch.setattr(files, "save_figure", keep_titles)
+    code, _, _ = cli("run", scenario_path("paper_head_on"), "--mode", "6dof", "--out", tmp_path, "--no-record", *(f"--set={s}" for s in DIVERGING))
+    assert code == 1
+    code, _, err = cli("plot", tmp_path / "paper_head_on")
+    assert code == 0, err
+    failure = read_run(tmp_path / "paper_head_on").summary.failure
+    said = f"FAILED: east at {failure.time_s:.2f} s, {failure.cause}"
+    assert [name for name, _, _ in titles] == ["track.png", "separation.png"]
+    for name, title, legend in titles:
+        assert said in title
+        assert f"failure: east at {failure.time_s:.2f} s" in legend  # the marked last point (and, over time, the line)
+    assert "intrusion(s)" in titles[1][1]
+    for name in ("track.png", "separation.png"):
+        assert (tmp_path / "paper_head_on" / name).read_bytes()[:8] == PNG_SIGNATURE
 
 
 def test_heading_is_compass():

@@ -1,8 +1,10 @@
 """``harness aircraft new MODEL``: a profile for any JSBSim model, from where it trims to checked gains.
 
-1. find the model (``harness.airframes.models``) and scan level FULL trims over a speed range;
-2. propose the envelope and the rest of the profile (``harness.airframes.propose``), with
-   ``--set`` replacing any proposed value;
+1. check the ``--set`` values (keys and schema, before any trim), find the model
+   (``harness.airframes.models``) and scan level FULL trims over a speed range;
+2. propose the envelope and the rest of the profile (``harness.airframes.propose``), the
+   envelope from the speeds ``--set`` gives, with ``--set`` replacing any proposed value;
+   a band the paper's speeds (0.8-1 cruise) scale out of is refused;
 3. trim at the three design points, design the gains at cruise (``harness.gains.design``),
    judge them at all three (``harness.gains.analysis``), write the gains report;
 4. write ``OUT/profiles/NAME.toml`` only if every check passes; otherwise say which
@@ -26,12 +28,12 @@ from aircraft.linear_model import linearize
 from harness.airframes.arguments import DEFAULT_ALTITUDE_M, DEFAULT_SPEEDS
 from harness.airframes.models import locate_model
 from harness.airframes.profile_file import profile_of, render_profile, write_profile
-from harness.airframes.propose import PITCH_MAX_DEG, NoUsableBand, propose
+from harness.airframes.propose import PAPER_SPEED_RATIO, PITCH_MAX_DEG, SPEEDS, NoUsableBand, layout, propose
 from harness.airframes.trim_scan import TrimScan, scan_speeds, trim_at, trim_scan
 from harness.config.overrides import apply_overrides, parse_key_path
-from harness.config.profiles import Gains, load_profile_file
+from harness.config.profiles import Gains, Profile, load_profile_file
 from harness.config.scenario import NAME_DOC, NAME_PATTERN
-from harness.config.schema import ABSENT, ConfigError, Problem
+from harness.config.schema import ABSENT, ConfigError, Problem, build
 from harness.config.search import ENV_VAR, PACKAGE_DIR, model_file
 from harness.gains.analysis import LAW_SEPARATION, GainAnalysis, analyse, design_points
 from harness.gains.design import DesignError, design_gains
@@ -121,6 +123,7 @@ def aircraft_new(model_name, out: Path, altitude_m, aircraft_path, name, speeds_
             problems.append(Problem("--set", text, f"a proposed key under {', '.join(SETTABLE)} (the altitude is --altitude; the gains are designed)"))
     if problems:
         raise ConfigError(source, problems)
+    given = _checked_sets(sets, name, model_name, altitude_m, source)  # before any trim: a typo costs no scan
     model, model_source, search_dirs = locate_model(model_name, aircraft_path, source)
     path = out / "profiles" / f"{name}.toml"
     if path.exists() and not force:
@@ -142,16 +145,21 @@ def aircraft_new(model_name, out: Path, altitude_m, aircraft_path, name, speeds_
     kind = "bundled JSBSim model" if model_source == "bundled" else "JSBSim model on the aircraft search path"
     description = f"{model_name} ({kind}), proposed from its trim scan"
     try:
-        proposal = propose(scan, name, model_source, description)
+        proposal = propose(scan, name, model_source, description, given)
     except NoUsableBand as exc:
-        raise ConfigError(source, [Problem("--altitude", altitude_m, f"{model_name} at {altitude_m:g} m: {exc}. Try another --altitude.", note=True)]) from None
+        key, value = next(((f"envelope.{k}", v) for k, v in given.items()), ("--altitude", altitude_m))
+        retry = "Try other envelope speeds." if given else "Try another --altitude."
+        raise ConfigError(source, [Problem(key, value, f"{model_name} at {altitude_m:g} m: {exc}. {retry}", note=True)], frozenset(given and [key])) from None
     table = copy.deepcopy(proposal.table)
     why = dict(proposal.why)
     problems = []
     overridden = apply_overrides(table, sets, problems)
     if problems:
         raise ConfigError(source, problems)
+    _check_paper_speeds(table["envelope"], source, overridden)
     for key in overridden:
+        if key.removeprefix("envelope.") in given:  # the proposal derived the rest of the band from it, and says so
+            continue
         section, _, leaf = key.partition(".")
         proposed = proposal.table.get(section, {}).get(leaf, ABSENT) if leaf else proposal.table.get(section, ABSENT)
         was = f" (proposed {proposed!r}: {why[key]})" if key in why else ""
@@ -216,6 +224,60 @@ def aircraft_new(model_name, out: Path, altitude_m, aircraft_path, name, speeds_
     print(f"profile written to {path}")
     _say_where_runs_find(path, model, model_source, search_dirs, out)
     return EXIT_OK
+
+
+def _checked_sets(sets, name: str, model_name: str, altitude_m: float, source: str) -> dict:
+    """The ``--set`` values checked against the proposal's keys and the profile schema, before
+    the scan (on a stand-in of the proposal: the scan-independent values as proposed, the
+    unset envelope speeds where the set ones allow); returns the envelope speeds set, which the
+    proposal derives the rest of the band from."""
+    envelope = dict.fromkeys(SPEEDS, 50.0)
+    table = layout(name, "", model_name, "bundled", envelope, 150.0, altitude_m)
+    problems: list[Problem] = []
+    overridden = apply_overrides(table, sets, problems)
+    if problems:
+        raise ConfigError(source, problems)
+    env = table["envelope"]
+    numbers = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    given = {k: env[k] for k in SPEEDS if f"envelope.{k}" in overridden}
+    if numbers(given.get("v_min_mps")) and numbers(given.get("v_max_mps")) and given["v_min_mps"] > given["v_max_mps"]:
+        raise ConfigError(source, [Problem("envelope.v_min_mps", given["v_min_mps"], f"a number <= envelope.v_max_mps = {given['v_max_mps']:g} (m/s)")], overridden)
+    set_speeds = [v for v in given.values() if numbers(v)]
+    lo, hi = (min(set_speeds), max(set_speeds)) if set_speeds else (50.0, 50.0)
+    for key, stand_in in zip(SPEEDS, (lo, lo, hi)):  # unset: never the cause of a cross-check's complaint
+        if key not in given:
+            env[key] = stand_in
+    placeholder = Gains(**{f.name: 1.0 for f in dataclasses.fields(Gains)} | {"pitch_max_deg": PITCH_MAX_DEG})
+    build(Profile, dict(table, gains=dataclasses.asdict(placeholder)), "", problems)
+    if problems:
+        raise ConfigError(source, problems, overridden)
+    min_agl_m = table["limits"]["min_agl_m"]
+    if not altitude_m > min_agl_m:  # the ground is at sea level: JSBSim's default terrain
+        raise ConfigError(source, [Problem(
+            "--altitude", altitude_m,
+            f"an altitude in m above limits.min_agl_m = {min_agl_m:g} m: lower, the profile's aircraft start inside the height "
+            "that counts as ground impact, and every run fails at its first step",
+        )], overridden)
+    if "cruise_mps" in given and "v_min_mps" in given:
+        _check_paper_speeds(env, source, overridden, v_max_known="v_max_mps" in given)
+    return {k: float(v) for k, v in given.items()}
+
+
+def _check_paper_speeds(envelope: dict, source: str, overridden, v_max_known: bool = True) -> None:
+    """Refuse a band whose v_min lies above 0.8 cruise: scenarios in paper units fly it."""
+    cruise, v_min = envelope["cruise_mps"], envelope["v_min_mps"]
+    if PAPER_SPEED_RATIO * cruise >= v_min - 1e-9:  # 1e-9: 0.8 x a 0.5 m/s multiple rounds in the last bit
+        return
+    key = next((k for k in ("envelope.cruise_mps", "envelope.v_min_mps") if k in overridden), "envelope.cruise_mps")
+    raise ConfigError(source, [Problem(
+        key, envelope[key.removeprefix("envelope.")],
+        f"{PAPER_SPEED_RATIO:g} x envelope.cruise_mps = {PAPER_SPEED_RATIO * cruise:g} m/s lies below envelope.v_min_mps = {v_min:g} m/s. "
+        f"A scenario in the paper's units flies its speeds scaled by cruise (the paper's Vmax = 1 becomes cruise, its Vmin = "
+        f"{PAPER_SPEED_RATIO:g} becomes {PAPER_SPEED_RATIO:g} cruise), and the autopilot may not be asked for less than v_min: "
+        f"a cruise_mps of at least v_min_mps / {PAPER_SPEED_RATIO:g} = {v_min / PAPER_SPEED_RATIO:g} m/s"
+        + (f" (and at most envelope.v_max_mps = {envelope['v_max_mps']:g})" if v_max_known else "") + ", or a lower v_min_mps",
+        note=True,
+    )], frozenset(overridden))
 
 
 def _say_where_runs_find(path: Path, model, model_source: str, search_dirs, out: Path) -> None:

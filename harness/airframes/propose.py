@@ -72,9 +72,28 @@ def _near(x: float, step: float) -> float:
     return round(x / step) * step
 
 
-def propose(scan: TrimScan, name: str, source: str, description: str) -> Proposal:
+SPEEDS = ("v_min_mps", "cruise_mps", "v_max_mps")  # the envelope's speeds, which the scan proposes
+
+
+def layout(name: str, description: str, jsbsim_name: str, source: str, envelope: dict, radius_m: float, altitude_m: float) -> dict:
+    """The profile table (without ``[gains]``) in the shipped layout and key order: the given
+    envelope speeds, radius and altitude, the stated defaults for the rest."""
+    return {
+        "name": name,
+        "description": description,
+        "model": {"jsbsim_name": jsbsim_name, "source": source},
+        "envelope": {k: envelope[k] for k in ("v_min_mps", "v_max_mps", "cruise_mps")} | {k: v for k, (v, _) in DEFAULT_ENVELOPE.items()},
+        "defaults": {"collision_radius_m": radius_m, "altitude_m": altitude_m},
+        "limits": {k: v for k, (v, _) in DEFAULT_LIMITS.items()},
+        "design": dict(DEFAULT_DESIGN),
+    }
+
+
+def propose(scan: TrimScan, name: str, source: str, description: str, given: dict | None = None) -> Proposal:
     """The proposed profile (``[gains]`` left to the design) for the scanned model; raises
-    :class:`NoUsableBand` when the margins leave no speed band."""
+    :class:`NoUsableBand` when the margins leave no speed band. ``given``: envelope speeds
+    set by the user (``{"v_min_mps": 48.0}``), which the other speeds derive from."""
+    given = dict(given or {})
     lowest, highest = scan.band
     in_band = [r for r in scan.results if r.trimmed and lowest <= r.speed_mps <= highest]
     least_power = min(in_band, key=lambda r: r.throttle)  # the bottom of the power curve
@@ -87,28 +106,28 @@ def propose(scan: TrimScan, name: str, source: str, description: str) -> Proposa
         )
     else:
         v_min_why = f"{V_MIN_OVER_LOWEST:g} x {lowest:g} m/s, the lowest trimmable speed (least trim throttle at {least_power.speed_mps:g} m/s)"
-    if v_max < v_min:
-        raise NoUsableBand(
-            f"the trimmable band {lowest:g}-{highest:g} m/s is too narrow for the envelope's margins: "
-            f"v_min = {v_min:g} m/s ({v_min_why}) lies above v_max = {v_max:g} m/s ({100 * V_MAX_HEADROOM:g} % below {highest:g} m/s)"
-        )
     why = {
         "envelope.v_min_mps": v_min_why,
         "envelope.v_max_mps": f"{100 * V_MAX_HEADROOM:g} % below {highest:g} m/s, the highest trimmable: thrust left for turns",
     }
+    v_min, v_max = _given(given, "v_min_mps", v_min, why), _given(given, "v_max_mps", v_max, why)
+    if v_max < v_min:
+        raise NoUsableBand(
+            f"the trimmable band {lowest:g}-{highest:g} m/s is too narrow for the envelope's margins: "
+            f"v_min = {v_min:g} m/s ({why['envelope.v_min_mps']}) lies above v_max = {v_max:g} m/s ({why['envelope.v_max_mps']})"
+        )
     middle = _near(0.5 * (v_min + v_max), SPEED_ROUND_MPS)
     paper_floor = _up(v_min / PAPER_SPEED_RATIO, SPEED_ROUND_MPS)  # where 0.8 cruise reaches v_min
     if middle >= paper_floor:
-        cruise, reason = middle, "middle of the band"
+        cruise, reason = middle, f"middle of the band {v_min:g}-{v_max:g} m/s"
     elif paper_floor <= v_max:
         cruise, reason = paper_floor, f"v_min / {PAPER_SPEED_RATIO:g}, above the band's middle: the paper's Vmin = {PAPER_SPEED_RATIO:g} Vmax then scales into the band"
-    else:
+    else:  # the command refuses it: the paper's speeds would scale below v_min
         cruise = v_max
         reason = f"v_max: the band is narrower than the paper's {PAPER_SPEED_RATIO:g}-1 Vmax; speeds below {v_min / v_max:.2f} Vmax scale out of it"
     why["envelope.cruise_mps"] = reason
-    envelope = {"v_min_mps": v_min, "v_max_mps": v_max, "cruise_mps": cruise}
-    for key, (value, reason) in DEFAULT_ENVELOPE.items():
-        envelope[key] = value
+    cruise = _given(given, "cruise_mps", cruise, why)
+    for key, (_, reason) in DEFAULT_ENVELOPE.items():
         why[f"envelope.{key}"] = reason
 
     span = scan.wingspan_m
@@ -118,25 +137,18 @@ def propose(scan: TrimScan, name: str, source: str, description: str) -> Proposa
     else:
         radius = 150.0
         why["defaults.collision_radius_m"] = "default (the model states no wingspan): the c172p's"
-    defaults = {"collision_radius_m": radius, "altitude_m": scan.altitude_m}
     why["defaults.altitude_m"] = "the altitude of the trim scan"
-
-    limits = {}
-    for key, (value, reason) in DEFAULT_LIMITS.items():
-        limits[key] = value
+    for key, (_, reason) in DEFAULT_LIMITS.items():
         why[f"limits.{key}"] = reason
-    design = {}
-    for key, value in DEFAULT_DESIGN.items():
-        design[key] = value
+    for key in DEFAULT_DESIGN:
         why[f"design.{key}"] = "default: the c172p's"
+    envelope = {"v_min_mps": v_min, "v_max_mps": v_max, "cruise_mps": cruise}
+    return Proposal(layout(name, description, scan.model.name, source, envelope, radius, scan.altitude_m), why)
 
-    table = {
-        "name": name,
-        "description": description,
-        "model": {"jsbsim_name": scan.model.name, "source": source},
-        "envelope": envelope,
-        "defaults": defaults,
-        "limits": limits,
-        "design": design,
-    }
-    return Proposal(table, why)
+
+def _given(given: dict, key: str, proposed: float, why: dict) -> float:
+    """``given[key]`` where the user set it (its comment saying what was proposed), else ``proposed``."""
+    if key not in given:
+        return proposed
+    why[f"envelope.{key}"] = f"set by --set (proposed {proposed!r}: {why[f'envelope.{key}']})"
+    return given[key]

@@ -1,20 +1,16 @@
 """Where a JSBSim model flies: level FULL trims over a range of speeds at one altitude.
 
 Each speed is trimmed exactly as a run trims its aircraft (``aircraft.linear_model.trimmed_fleet``:
-same adapter, same initial-condition order, FULL trim). JSBSim's trim states its
-complaint ("Sorry, udot doesn't appear to be trimmable") through its logger, which
-the adapter prints on ``sys.stderr``, or, without a logger, with C++ I/O on file
-descriptor 1, past Python's ``sys.stdout``. The scan holds both during each trim, so
-the complaint lands in the result instead of on the console.
+same adapter, same initial-condition order, FULL trim). JSBSim's complaint when a trim
+fails ("Sorry, udot doesn't appear to be trimmable") is held off the console by the
+adapter and handed over in its error (``SetupError.complaint``): it lands in the result.
+The model's load-time warnings, which JSBSim's logger prints on ``sys.stderr`` at every
+load (a scan loads the model once per speed), are not about the trim: they are dropped.
 """
 
 import contextlib
-import ctypes
 import io
 import math
-import os
-import sys
-import tempfile
 from dataclasses import dataclass
 
 from aircraft.geodesy import FT_M
@@ -24,29 +20,6 @@ from aircraft.linear_model import DesignPoint, trimmed_fleet
 FDM_DT_S = 1.0 / 120.0  # the run's default FDM step (harness.config.scenario.Simulation)
 WINGSPAN = "metrics/bw-ft"  # the model's <metrics><wingspan>
 ELEVATOR_DEG = "fcs/elevator-pos-deg"  # not every model's FCS names its elevator position so
-_LIBC = ctypes.CDLL(None)
-
-
-@contextlib.contextmanager
-def captured_output():
-    """Everything JSBSim says inside the block (``sys.stderr`` and file descriptor 1), as
-    ``lines``: a list filled on exit."""
-    lines: list[str] = []
-    sys.stdout.flush()
-    _LIBC.fflush(None)
-    said = io.StringIO()
-    with tempfile.TemporaryFile() as sink, contextlib.redirect_stderr(said):
-        saved = os.dup(1)
-        os.dup2(sink.fileno(), 1)
-        try:
-            yield lines
-        finally:
-            _LIBC.fflush(None)  # C stdio buffers a non-terminal fd 1: push it into the sink first
-            os.dup2(saved, 1)
-            os.close(saved)
-            sink.seek(0)
-            text = said.getvalue() + "\n" + sink.read().decode("utf-8", "replace")
-            lines += [line.strip() for line in text.splitlines() if line.strip()]
 
 
 @dataclass(frozen=True)
@@ -86,24 +59,22 @@ class TrimScan:
             return ()
         return tuple(r.speed_mps for r in self.results if not r.trimmed and ok[0] < r.speed_mps < ok[-1])
 
-    def at(self, speed_mps: float) -> TrimResult:
-        return min(self.results, key=lambda r: abs(r.speed_mps - speed_mps))
+
+def _load_warnings_dropped():
+    return contextlib.redirect_stderr(io.StringIO())  # where jsbsim_fleet's logger prints them
 
 
 def trim_at(model: JSBSimModel, speed_mps: float, altitude_m: float) -> tuple[TrimResult, float]:
     """(the trim at this speed and altitude, the model's wingspan in m); a model that does not
     load raises :class:`aircraft.jsbsim_fleet.SetupError` (its cause says why)."""
     nan = math.nan
-    with captured_output() as printed:
-        try:
+    try:
+        with _load_warnings_dropped():
             fleet = trimmed_fleet(model, DesignPoint(speed_mps, altitude_m), FDM_DT_S)
-        except SetupError as exc:
-            if not exc.cause.startswith("trim failed"):
-                raise
-            fleet = None
-    if fleet is None:
-        # the trim's own words; a model's load-time warnings, printed alongside, are not about the trim
-        said = "; ".join(dict.fromkeys(line for line in printed if "trim" in line.lower())) or "the trim did not converge (JSBSim gave no reason)"
+    except SetupError as exc:
+        if exc.speed_mps is None:  # not a trim: the model did not load, or lacks a property
+            raise
+        said = exc.complaint or "the trim did not converge (JSBSim gave no reason)"
         return TrimResult(speed_mps, False, nan, nan, nan, nan, said), nan
     fdm = fleet.fdms[0]
     pm = fdm.get_property_manager()
@@ -135,7 +106,7 @@ def trim_scan(model: JSBSimModel, altitude_m: float, speeds_mps, progress=None) 
 def wingspan_m(model: JSBSimModel) -> float:
     from aircraft.jsbsim_fleet import _new_fdm
 
-    with captured_output():
+    with _load_warnings_dropped():
         fdm = _new_fdm(model, FDM_DT_S)
     pm = fdm.get_property_manager()
     return fdm[WINGSPAN] * FT_M if pm.hasNode(WINGSPAN) else math.nan

@@ -22,13 +22,14 @@ tolerance covers other platforms' floating point (libm, BLAS), which moves
 or the models moves them by more (halving Ra costs the head-on 9 %).
 """
 
+import math
 import shlex
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from harness.campaigns.executors import run_one
-from harness.campaigns.suite import BASELINE_DIR, BASELINES_SUBDIR, SCENARIO_DIR, Case, default_baselines, record_command, scenario_files, suite_cases
+from harness.campaigns.suite import BASELINE_DIR, BASELINES_SUBDIR, SCENARIO_DIR, Case, aircraft_path_words, default_baselines, record_command, suite_cases
 from harness.campaigns.sweep import RunSpec
 from harness.config.files import read_table
 from harness.config.scenario import WORLDS, load_scenario
@@ -44,11 +45,7 @@ RECORDED = ("status", "error", "min_margin_m", "intrusions", "all_arrived", "exp
 RECORD_TYPES = {
     "status": (str,), "min_margin_m": (int, float, type(None)), "intrusions": (int,), "all_arrived": (bool,), "expect_passed": (bool,),
 }
-
-
-def shipped_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
-    """The scenarios the baselines guard; none found is bad input, never a pass."""
-    return scenario_files(directory)
+EXPECTED = {str: "a string", bool: "true or false", int: "an integer"}
 
 
 def _cases(cases) -> list[Case]:
@@ -123,15 +120,31 @@ def read_baseline(path: Path) -> dict | None:
         if not isinstance(record, dict):
             problems.append(Problem(mode, record, "a table (the record of one world)"))
             continue
-        required = RECORD_TYPES if record.get("status") == "completed" else {"status": (str,)}
-        for key, types in required.items():
-            value = record.get(key, ABSENT)
-            if value is ABSENT or isinstance(value, bool) != (bool in types) or not isinstance(value, types):
-                expected = {str: "a string", bool: "true or false", int: "an integer" if len(types) == 1 else "a number or null"}[types[0]]
-                problems.append(Problem(f"{mode}.{key}", value, f"{expected} (re-record it with harness baseline update)"))
+        problems += _record_problems(mode, record)
     if problems:
         raise ConfigError(str(path), problems)
     return table
+
+
+def _record_problems(mode: str, record: dict) -> list[Problem]:
+    """What keeps the check from reading one world's record (JSON reads NaN and 1e400 as numbers)."""
+    again = " (re-record it with harness baseline update)"
+    problems = []
+    required = RECORD_TYPES if record.get("status") == "completed" else {"status": (str,)}
+    for key, types in required.items():
+        value = record.get(key, ABSENT)
+        if key == "min_margin_m":
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if value is not None and not (number and math.isfinite(value)):
+                problems.append(Problem(f"{mode}.{key}", value, "a finite number, or null for a fleet of one" + again))
+        elif value is ABSENT or isinstance(value, bool) != (bool in types) or not isinstance(value, types):
+            problems.append(Problem(f"{mode}.{key}", value, EXPECTED[types[0]] + again))
+    step = record.get("step")  # absent or null: the update that wrote it flew no step check
+    if step is not None and not isinstance(step, dict):
+        problems.append(Problem(f"{mode}.step", step, "null or a table with converged = true or false" + again))
+    elif step is not None and not isinstance(step.get("converged", ABSENT), bool):
+        problems.append(Problem(f"{mode}.step.converged", step.get("converged", ABSENT), "true or false" + again))
+    return problems
 
 
 def read_baselines(directory: Path = BASELINE_DIR, names=None) -> dict:
@@ -184,6 +197,8 @@ def _problem(base, now, tolerance, record_hint: str) -> str:
     if (was is None) != (margin is None):
         return f"margin {'-' if was is None else format(was, '.3f')} -> {'-' if margin is None else format(margin, '.3f')} m: the fleet changed"
     if margin is not None and margin < was - tolerance * abs(was):
+        if was == 0:  # no relative drop from 0: in metres
+            return f"margin dropped by {was - margin:.3f} m from the recorded 0 m (tolerance {100 * tolerance:g} % of it: none)"
         drop = 100 * (was - margin) / abs(was)
         return f"margin dropped by {drop:.1f} % (tolerance {100 * tolerance:g} %)"
     step_now, step_base = now.get("step"), base.get("step")
@@ -219,6 +234,10 @@ def compare(baselines: dict, measured: dict, tolerance: float = TOLERANCE, recor
 
 
 def diff_table(verdicts: list[Verdict], baselines: dict) -> str:
+    """The check's table, one row per verdict; control characters (a file name may hold them) as
+    escapes before the columns are measured, so every row lines up."""
+    from harness.output.text import printable
+
     def f(v, spec=".3f"):
         return "-" if v is None else format(v, spec)
 
@@ -228,31 +247,35 @@ def diff_table(verdicts: list[Verdict], baselines: dict) -> str:
 
     header = ("scenario", "mode", "baseline margin m", "margin m", "change m", "intrusions", "converged (recorded)", "verdict")
     rows = [
-        (v.scenario, v.mode, f(v.baseline_margin_m), f(v.margin_m), f(v.change, "+.3f"),
-         f"{'-' if v.baseline_intrusions is None else v.baseline_intrusions} -> {'-' if v.intrusions is None else v.intrusions}",
-         converged(v), "ok" if v.ok else f"FAIL: {v.problem}")
+        tuple(map(printable, (
+            v.scenario, v.mode, f(v.baseline_margin_m), f(v.margin_m), f(v.change, "+.3f"),
+            f"{'-' if v.baseline_intrusions is None else v.baseline_intrusions} -> {'-' if v.intrusions is None else v.intrusions}",
+            converged(v), "ok" if v.ok else f"FAIL: {v.problem}",
+        )))
         for v in verdicts
     ]
     return "\n".join(text_table(header, rows))
 
 
-def failure_text(verdict: Verdict, baselines: dict, path: Path, overrides=()) -> str:
+def failure_text(verdict: Verdict, baselines: dict, path: Path, overrides=(), aircraft_path=()) -> str:
     """What a failed case reports (the plugin's failure, a JUnit failure): its verdict, its diff row, and how to fly it."""
     text = f"{verdict.scenario} {verdict.mode}: {verdict.problem}\n" + diff_table([verdict], baselines)
     if verdict.recorded and not verdict.ok:
-        fly = ["harness", "run", str(path), "--mode", verdict.mode, "--no-record", *(w for o in overrides for w in ("--set", o))]
+        fly = ["harness", "run", str(path), "--mode", verdict.mode, "--no-record", *aircraft_path_words(aircraft_path),
+               *(w for o in overrides for w in ("--set", o))]
         text += f"\nfly it: {shlex.join(fly)}"
     return text
 
 
-def check_case(case: Case, scenario_dir: Path, baseline_dir: Path, overrides=()) -> tuple[Verdict, str]:
-    """One case flown in this process and judged as ``harness baseline check`` judges it (the pytest
-    plugin's test): its verdict and, when it fails, what it reports."""
+def check_case(case: Case, scenario_dir: Path, baseline_dir: Path, overrides=(), aircraft_path=()) -> tuple[Verdict, str]:
+    """One case flown in this process (its aircraft found along its folder, then ``aircraft_path``)
+    and judged as ``harness baseline check`` judges it (the pytest plugin's test): its verdict and,
+    when it fails, what it reports."""
     recorded = read_baseline(baseline_path(baseline_dir, case.scenario)) or {}
-    now = measure_one(str(case.path), case.mode, tuple(overrides))
-    hint = record_command(scenario_dir, baseline_dir, case.scenario, case.mode)
+    now = measure_one(str(case.path), case.mode, tuple(overrides), aircraft_path=tuple(str(d) for d in aircraft_path))
+    hint = record_command(scenario_dir, baseline_dir, case.scenario, case.mode, aircraft_path)
     verdict = judge(case.scenario, case.mode, recorded.get(case.mode), now, record_hint=hint)
-    return verdict, "" if verdict.ok else failure_text(verdict, {case.scenario: recorded}, case.path, overrides)
+    return verdict, "" if verdict.ok else failure_text(verdict, {case.scenario: recorded}, case.path, overrides, aircraft_path)
 
 
 # -- the command ------------------------------------------------------------
@@ -293,10 +316,9 @@ def baseline_command(args) -> int:
         raise ConfigError("--set", [Problem("", " ".join(overrides), "no overrides for update: a baseline records the scenarios as they are")])
     if update and args.junit:
         raise ConfigError("--junit", [Problem("", args.junit, "only with check: update records, it judges nothing")])
-    if args.junit and Path(args.junit).is_dir():
-        raise ConfigError("--junit", [Problem("", args.junit, "a file to write, not a folder")])
+    _check_destinations(baseline_dir, args.junit)
     aircraft_path = tuple(str(d) for d in extra_dirs(args.aircraft_path))
-    cases = suite_cases(scenario_dir, args.mode, args.scenario)
+    cases = suite_cases(scenario_dir, args.mode, args.scenario, aircraft_path)
     validate(cases, overrides, aircraft_path)
     names = sorted({c.scenario for c in cases})
     recorded = read_baselines(baseline_dir, names)  # a damaged file is bad input, before anything flies
@@ -306,17 +328,38 @@ def baseline_command(args) -> int:
         return _record(cases, measured, recorded, baseline_dir, printable, aircraft_path)
     wanted = {(c.scenario, c.mode) for c in cases}
     baselines = {n: {m: r for m, r in modes.items() if (n, m) in wanted} for n, modes in recorded.items()}
-    verdicts = compare(baselines, measured, record_hint=lambda n, m: record_command(scenario_dir, baseline_dir, n, m))
-    print("\n".join(printable(line) for line in diff_table(verdicts, baselines).split("\n")))
+    verdicts = compare(baselines, measured, record_hint=lambda n, m: record_command(scenario_dir, baseline_dir, n, m, args.aircraft_path))
+    print(diff_table(verdicts, baselines))
     failed = [v for v in verdicts if not v.ok]
     if args.junit:
         from harness.campaigns.junit import write_verdicts
 
         paths = {c.scenario: c.path for c in cases}
-        write_verdicts(Path(args.junit), scenario_dir, verdicts, baselines, paths, overrides)
+        write_verdicts(Path(args.junit), scenario_dir, verdicts, baselines, paths, overrides, args.aircraft_path)
         print(f"wrote {printable(args.junit)}")
     print(f"baseline check: {len(verdicts) - len(failed)} of {len(verdicts)} hold" + (f"; {len(failed)} FAIL" if failed else ""))
     return 0 if not failed else 1
+
+
+def _blocking_file(path: Path) -> Path | None:
+    """The file (not a folder) at ``path`` or above it, if one keeps a folder from being made there."""
+    for place in (path, *path.parents):
+        if place.exists():
+            return None if place.is_dir() else place
+    return None
+
+
+def _check_destinations(baseline_dir: Path, junit: str | None) -> None:
+    """Where the command reads and writes, checked before anything flies: the baselines a folder
+    (update makes it if missing), the JUnit report a file in a folder (made if missing)."""
+    if (blocking := _blocking_file(Path(baseline_dir))) is not None:
+        raise ConfigError("--baselines", [Problem("", str(baseline_dir), f"{baseline_dir}: {blocking} is a file; expected a folder")])
+    if junit is None:
+        return
+    if Path(junit).is_dir():
+        raise ConfigError("--junit", [Problem("", junit, f"{junit}: a folder; expected a file to write")])
+    if (blocking := _blocking_file(Path(junit).parent)) is not None:
+        raise ConfigError("--junit", [Problem("", junit, f"{junit}: {blocking} is a file; expected a file in a folder")])
 
 
 def _record(cases, measured, recorded, baseline_dir: Path, printable, aircraft_path=()) -> int:

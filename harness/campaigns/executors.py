@@ -10,6 +10,7 @@ resume), and a worker whose parent has died exits by itself.
 import os
 import re
 import socket
+import sys
 import threading
 import time
 import uuid
@@ -85,6 +86,7 @@ class LocalExecutor:
         pool = concurrent.futures.ProcessPoolExecutor(self.workers, mp_context=context, initializer=_worker_start, initargs=(os.getpid(),))
         tasks = iter(tasks)
         pending = {}  # a few runs per worker in flight: a campaign's tasks are made as they are needed
+        finished = 0
         try:
             while True:
                 for spec, args in tasks:
@@ -99,12 +101,34 @@ class LocalExecutor:
                     try:
                         row = future.result()
                     except BrokenProcessPool as exc:
-                        raise CampaignAborted(f"a worker process died ({exc})") from None
+                        raise CampaignAborted(f"a worker process died ({exc}){_unguarded_main_hint(finished)}") from None
+                    finished += 1
                     yield spec, row
         except BaseException:
             _stop(pool)
             raise
         pool.shutdown(wait=True)
+
+
+_MAIN_GUARD = re.compile(r"""^\s*if\s+__name__\s*==\s*["']__main__["']\s*:""", re.MULTILINE)
+
+
+def _unguarded_main_hint(finished: int) -> str:
+    """Why a pool broke before any task finished, when the likely cause shows: each worker (spawned,
+    not forked) imports the main script, so a script without an ``if __name__ == "__main__":`` guard
+    starts its campaign again in every worker, which multiprocessing refuses there."""
+    script = getattr(sys.modules.get("__main__"), "__file__", None)
+    if finished or not script:
+        return ""
+    try:
+        with open(script, encoding="utf-8", errors="replace") as fh:
+            source = fh.read()
+    except OSError:
+        return ""
+    if _MAIN_GUARD.search(source):
+        return ""
+    return (f'; {script} has no `if __name__ == "__main__":` guard: each worker process imports it when it starts '
+            "and so starts the campaign again, which fails; put the code that starts the campaign under that guard")
 
 
 def _stop(pool):

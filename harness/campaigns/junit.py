@@ -64,7 +64,7 @@ def _dotless(name: str) -> str:
     return name.replace(".", "_")
 
 
-def verdict_cases(scenario_dir: Path, verdicts, baselines: dict, paths: dict, overrides=()) -> list[JunitCase]:
+def verdict_cases(scenario_dir: Path, verdicts, baselines: dict, paths: dict, overrides=(), aircraft_path=()) -> list[JunitCase]:
     """One JUnit case per verdict; ``paths`` maps a scenario to its file."""
     from harness.campaigns.baseline import diff_table, failure_text
 
@@ -73,15 +73,15 @@ def verdict_cases(scenario_dir: Path, verdicts, baselines: dict, paths: dict, ov
         JunitCase(
             classname=f"{folder}.{_dotless(v.scenario)}", name=v.mode, time_s=v.wall_s or 0.0, file=str(paths[v.scenario]),
             failure=None if v.ok else f"{v.scenario} {v.mode}: {v.problem}",
-            detail="" if v.ok else failure_text(v, baselines, paths[v.scenario], overrides),
+            detail="" if v.ok else failure_text(v, baselines, paths[v.scenario], overrides, aircraft_path),
             error=v.run_error, output=diff_table([v], baselines) if v.ok else "",
         )
         for v in verdicts
     ]
 
 
-def write_verdicts(path: Path, scenario_dir: Path, verdicts, baselines: dict, paths: dict, overrides=()) -> None:
+def write_verdicts(path: Path, scenario_dir: Path, verdicts, baselines: dict, paths: dict, overrides=(), aircraft_path=()) -> None:
     """The check's verdicts as a JUnit XML file, written whole or not at all."""
-    cases = verdict_cases(scenario_dir, verdicts, baselines, paths, overrides)
+    cases = verdict_cases(scenario_dir, verdicts, baselines, paths, overrides, aircraft_path)
     data = junit_xml(f"harness baseline check {scenario_dir}", cases).encode("utf-8")  # as its declaration says, whatever the locale
     replace_atomically(Path(path), lambda tmp: tmp.write_bytes(data))

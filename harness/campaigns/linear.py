@@ -6,7 +6,7 @@ overrides). For every distinct gain set among them the analysis of
 ``harness gains`` (:func:`harness.gains.analysis.analyse`, at the profile's
 v_min, cruise and v_max) runs once per campaign, on the campaign's executor,
 and is stored as ``OUT/<sweep>/linear/<key>.json``. The key digests all the
-analysis reads: the profile's model, envelope, defaults and gains, the
+analysis reads: the profile's name, model, envelope, defaults and gains, the
 analysis's rates and window, the JSBSim version and, for a project model, its
 files. A resumed or repeated campaign reads the stored figures back.
 
@@ -36,16 +36,15 @@ starts and draws noise, not aircraft), so they are read once per design point.
 """
 
 import dataclasses
-import hashlib
 import json
 import math
 import warnings
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 
+from harness.campaigns.keys import digest, model_digest
 from harness.campaigns.rows import NO_ERROR
-from harness.campaigns.sweep import Campaign, digest
+from harness.campaigns.sweep import Campaign, value_text
 from harness.config.profiles import Profile
 from harness.output.files import PARTIAL, save_figure, write_json_atomic
 from harness.output.tables import cell, markdown_table, text_table
@@ -67,27 +66,14 @@ def applies(campaign: Campaign) -> bool:
 # ---- the key of a gain set ----------------------------------------------------------------------
 
 
-@cache
-def _model_digest(model) -> str:
-    """What the model is: a bundled one is the JSBSim version's; a project model's files are hashed."""
-    import jsbsim
-
-    if model.aircraft_dir is None:
-        return f"jsbsim {jsbsim.__version__}"
-    h = hashlib.sha256(f"jsbsim {jsbsim.__version__}".encode())
-    for folder in (Path(model.aircraft_dir) / model.name, Path(model.engine_dir)):
-        for path in sorted(p for p in folder.rglob("*") if p.is_file()):
-            h.update(str(path.relative_to(folder)).encode() + b"\0" + path.read_bytes())
-    return h.hexdigest()[:16]
-
-
 def gain_set_key(profile: Profile) -> str:
     """Digest of everything :func:`analyse` reads of a profile, and of its rates and window."""
     from harness.gains.analysis import AUTOPILOT_RATE_HZ, FDM_RATE_HZ, STEP_WINDOW_S
 
     read = {f: dataclasses.asdict(getattr(profile, f)) for f in ("model", "envelope", "defaults", "gains")}
+    read["name"] = profile.name  # the figures carry it (errors name their profile)
     read["rates"] = [AUTOPILOT_RATE_HZ, FDM_RATE_HZ, STEP_WINDOW_S]
-    read["model_files"] = _model_digest(profile.jsbsim_model())
+    read["model_files"] = model_digest(profile.jsbsim_model())
     return digest(json.dumps(read, sort_keys=True).encode())
 
 
@@ -216,14 +202,7 @@ class Fleet:
 
 
 def fleet_of(campaign: Campaign, point: int) -> Fleet:
-    from harness.config.scenario import scenario_from_table
-    from harness.config.search import search_path
-    from harness.sim.setup import prepare_run
-
-    spec = campaign.spec(point * campaign.seeds)
-    dirs = search_path(campaign.base.parent, campaign.aircraft_path)  # as its runs find their aircraft
-    scenario = scenario_from_table(campaign.base_table, str(campaign.base), spec.overrides, dirs)
-    setup = prepare_run(scenario, campaign.mode, str(campaign.base), spec.overrides)
+    setup = campaign.prepare(point)  # as its runs find their aircraft
     return Fleet(tuple(gain_set_key(p) for p in setup.profiles), setup.profiles, float(setup.law.navigation.K_per_s))
 
 
@@ -332,7 +311,7 @@ def table_rows(campaign: Campaign, points, rows):
     for p in points:
         margin, completed = _point_margin(p, rows)
         body.append([
-            *(cell(p.get(k)) for k in campaign.keys), cell(p["linear_gain_margin_db"], ".1f"), cell(p["linear_phase_margin_deg"], ".1f"),
+            *(value_text(p.get(k)) for k in campaign.keys), cell(p["linear_gain_margin_db"], ".1f"), cell(p["linear_phase_margin_deg"], ".1f"),
             cell(p["linear_phase_margin_at"]) if p["linear_error"] == NO_ERROR else f"error: {p['linear_error']}",
             cell(p["linear_turn_bandwidth_rad_s"], ".3f"), cell(p["turn_bandwidth_over_law"], ".2f"), cell(p["linear_step_error_pct"], ".1f"),
             "pass" if p["gains_checks_passed"] else ("FAIL" if p["gains_checks_passed"] is False else "-"),
@@ -359,18 +338,28 @@ def markdown(campaign: Campaign, points, rows) -> list[str]:
 
 
 def write_plot(campaign: Campaign, points, rows, out_dir: Path, plt) -> str:
+    """:func:`figure`, written as ``OUT/<sweep>/margin_vs_linear.png``."""
+    fig = figure(campaign, points, rows, plt)
+    save_figure(fig, out_dir / PLOT)
+    plt.close(fig)
+    return PLOT
+
+
+def figure(campaign: Campaign, points, rows, plt):
     """Separation margin against the worst phase margin and against the bandwidth ratio, one marker per design point."""
     from harness.gains.analysis import LAW_SEPARATION, MIN_PHASE_MARGIN_DEG
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=True)
+    # The ratio plotted is over the run's own K; harness gains' rule divides by max(K, 2 Vmax / Ra)
+    # at the paper's K and Ra, so the line marks the rule's factor on K alone, and says so.
     panels = (
         (axes[0], "linear_phase_margin_deg", "worst phase margin (deg; over loops and design speeds)", MIN_PHASE_MARGIN_DEG,
-         "harness gains' floor", "against the worst phase margin"),
+         f"harness gains' floor ({MIN_PHASE_MARGIN_DEG:g} deg)", "against the worst phase margin"),
         (axes[1], "turn_bandwidth_over_law", "closed turn-rate bandwidth / law's K as flown (rad/s over rad/s)", LAW_SEPARATION,
-         "loop-separation rule", "against the turn-rate bandwidth over the law's"),
+         f"{LAW_SEPARATION:g} x K as flown (harness gains: {LAW_SEPARATION:g} x max(K, 2 Vmax/Ra))", "against the turn-rate bandwidth over the law's"),
     )
     label = len(points) <= LABELLED_POINTS_MAX
-    for ax, column, xlabel, floor, floor_name, title in panels:
+    for ax, column, xlabel, floor, floor_label, title in panels:
         shown = {"no intrusion": False, "intrusion": False, "no run completed": False}
         hidden = 0
         for p in points:
@@ -386,9 +375,9 @@ def write_plot(campaign: Campaign, points, rows, out_dir: Path, plt) -> str:
             ax.scatter([x], [margin], s=36, label=None if shown[kind] else legend, **style)
             shown[kind] = True
             if label and campaign.keys:
-                ax.annotate(", ".join(cell(p.get(k)) for k in campaign.keys), (x, margin), xytext=(4, 3), textcoords="offset points", fontsize=6)
+                ax.annotate(", ".join(value_text(p.get(k)) for k in campaign.keys), (x, margin), xytext=(4, 3), textcoords="offset points", fontsize=6)
         ax.axhline(0.0, color="k", lw=0.6)
-        ax.axvline(floor, color="0.5", lw=0.8, ls="--", label=f"{floor_name} ({floor:g})")
+        ax.axvline(floor, color="0.5", lw=0.8, ls="--", label=floor_label)
         ax.set_xlabel(xlabel)
         ax.set_title(title + (f"\n({hidden} design point(s) without a finite value not shown)" if hidden else ""), fontsize=9)
         ax.legend(fontsize=7)
@@ -396,6 +385,4 @@ def write_plot(campaign: Campaign, points, rows, out_dir: Path, plt) -> str:
     keys = ", ".join(campaign.keys)
     fig.suptitle(f"{campaign.name}: separation margin against the inner loops' linear figures" + (f"\n(labels: {keys})" if label and keys else ""), fontsize=10)
     fig.tight_layout()
-    save_figure(fig, out_dir / PLOT)
-    plt.close(fig)
-    return PLOT
+    return fig

@@ -14,7 +14,7 @@ import numpy as np
 
 from harness.campaigns import linear
 from harness.campaigns.stats import CONFIDENCE, aggregate, flown_column
-from harness.campaigns.sweep import Campaign
+from harness.campaigns.sweep import Campaign, value_text
 from harness.output.files import save_figure, write_text_atomic
 from harness.output.tables import cell, markdown_table, text_table
 from harness.output.text import printable
@@ -61,7 +61,7 @@ def table(campaign: Campaign, points, flown=()) -> str:
     body = []
     for p in points:
         body.append([
-            *(cell(p.get(k)) for k in keys), str(p["runs"]), str(p["completed"]), str(p["runs_with_intrusion"]),
+            *(value_text(p.get(k)) for k in keys), str(p["runs"]), str(p["completed"]), str(p["runs_with_intrusion"]),
             cell(p["intrusion_rate_upper_95"], ".3f"), cell(p["margin_min_m"]), cell(p["margin_p05_m"]), cell(p["margin_p50_m"]),
             cell(p["arrival_rate"], ".0%"), cell(p["blocked_max_s"], ".1f"), cell(p["route_efficiency_mean"], ".3f"),
         ])
@@ -143,8 +143,8 @@ def _heatmap(campaign, points, flown, out_dir, plt, matplotlib) -> str:
     im = ax.imshow(grid, origin="lower", cmap="RdYlGn", norm=norm, aspect="auto")
     for (yi, xi), v in np.ndenumerate(grid):
         ax.text(xi, yi, f"{cell(v)}\n{cell(rate[yi, xi] * 100, '.0f')}%", ha="center", va="center", fontsize=7)
-    ax.set_xticks(range(len(xs)), [cell(x) for x in xs])
-    ax.set_yticks(range(len(ys)), [cell(y) for y in ys])
+    ax.set_xticks(range(len(xs)), [value_text(x) for x in xs])
+    ax.set_yticks(range(len(ys)), [value_text(y) for y in ys])
     ax.set_xlabel(lx)
     ax.set_ylabel(ly)
     fig.colorbar(im, label="median min margin (m)")

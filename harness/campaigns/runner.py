@@ -2,7 +2,8 @@
 
 Each finished run is stored at once as ``OUT/<sweep>/runs/<index>.json``
 (written whole or not at all); a rerun of the same campaign skips every run
-whose stored spec is identical, so an interrupted campaign resumes. A stored
+whose stored key (:meth:`Campaign.run_key`: its spec, and the profiles it
+flies) is unchanged, so an interrupted campaign resumes. A stored
 file that is unreadable or of the wrong shape counts as not finished.
 When aircraft fly, the linear figures of the campaign's gain sets come first
 (:mod:`harness.campaigns.linear`, stored and resumed the same way) and every

@@ -66,10 +66,11 @@ def scenario_modes(scenario) -> tuple[str, ...]:
     return tuple(w for w in WORLDS if declared is None or w in declared)
 
 
-def suite_cases(directory: Path, modes=None, names=None) -> list[Case]:
+def suite_cases(directory: Path, modes=None, names=None, aircraft_path=()) -> list[Case]:
     """Every (scenario, world) the suite checks, narrowed to ``modes`` and to the file stems ``names``.
 
-    Every file is loaded (so a bad one is reported before anything flies); none left is bad input."""
+    Every file is loaded, its aircraft found along its folder then ``aircraft_path`` (``--aircraft-path``)
+    as its runs find them (so a bad one is reported before anything flies); none left is bad input."""
     directory = Path(directory)
     files = scenario_files(directory)
     if names:
@@ -79,7 +80,7 @@ def suite_cases(directory: Path, modes=None, names=None) -> list[Case]:
             raise ConfigError("--scenario", [Problem("", n, f"one of {', '.join(known)} (the scenario files in {directory})") for n in unknown])
         files = [known[n] for n in dict.fromkeys(names)]
     asked = tuple(modes or WORLDS)
-    cases = [Case(path, mode) for path in files for mode in scenario_modes(load_scenario(path)) if mode in asked]
+    cases = [Case(path, mode) for path in files for mode in scenario_modes(load_scenario(path, (), aircraft_path)) if mode in asked]
     if not cases:
         which = "of the scenarios chosen with --scenario, none" if names else "no scenario here"
         raise ConfigError(str(directory), [Problem("", ABSENT, (
@@ -88,9 +89,9 @@ def suite_cases(directory: Path, modes=None, names=None) -> list[Case]:
     return cases
 
 
-def record_command(scenario_dir: Path, baseline_dir: Path, scenario: str | None = None, mode: str | None = None) -> str:
+def record_command(scenario_dir: Path, baseline_dir: Path, scenario: str | None = None, mode: str | None = None, aircraft_path=()) -> str:
     """The command that records a suite's baselines (or one scenario's, in one mode), as a user would type it."""
-    words = ["harness", "baseline", "update"]
+    words = ["harness", "baseline", "update", *aircraft_path_words(aircraft_path)]
     own = Path(scenario_dir).resolve() == SCENARIO_DIR.resolve()
     if not own:
         words += ["--scenarios", str(scenario_dir)]
@@ -101,3 +102,8 @@ def record_command(scenario_dir: Path, baseline_dir: Path, scenario: str | None 
     if mode is not None:
         words += ["--mode", mode]
     return shlex.join(words)
+
+
+def aircraft_path_words(aircraft_path) -> list[str]:
+    """``--aircraft-path DIR`` for each search directory, as a command names them."""
+    return [w for d in aircraft_path for w in ("--aircraft-path", str(d))]

@@ -15,23 +15,29 @@ The design is generated lazily, point by point: its size is known (and
 bounded) before anything is built.
 """
 
-import hashlib
 import json
 import os
 import shlex
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from harness.campaigns.keys import digest, fleet_digest
 from harness.config.files import read_table
 from harness.config.scenario import scenario_from_table
 from harness.config.schema import ABSENT, ConfigError, Problem, build, toml_literal
 from harness.config.sweepfile import RandomDesign, SweepFile, is_range
 
-def digest(data: bytes) -> str:
-    """The short content hash that keys campaign files and runs."""
-    return hashlib.sha256(data).hexdigest()[:16]
+FLEET_KEYS_KEPT = 4096  # design points whose fleet digest is remembered (runs come point by point)
+
+
+def value_text(value) -> str:
+    """A swept value as tables and plots show it: every digit, as the sweep file writes it
+    (0.6155 and 0.616 stay apart), strings bare, "-" for none."""
+    if value is None:
+        return "-"
+    return value if isinstance(value, str) else toml_literal(value)
 
 
 @dataclass(frozen=True)
@@ -60,6 +66,29 @@ class Campaign:
     n_points: int
     base_digest: str
     aircraft_path: tuple[str, ...] = ()  # --aircraft-path: searched after the base's folder
+    _fleet_keys: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # point -> fleet_key
+
+    def prepare(self, point: int):
+        """Design point ``point``'s run, as its runs load it (its aircraft found along the base's folder,
+        then ``aircraft_path``, ...): a :class:`harness.sim.setup.RunSetup`, or ConfigError."""
+        from harness.config.search import search_path
+        from harness.sim.setup import prepare_run
+
+        spec = self.spec(point * self.seeds)
+        dirs = search_path(self.base.parent, self.aircraft_path)
+        scenario = scenario_from_table(self.base_table, str(self.base), spec.overrides, dirs)
+        return prepare_run(scenario, self.mode, str(self.base), spec.overrides)
+
+    def fleet_key(self, point: int) -> str | None:
+        """Digest of the profiles design point ``point``'s aircraft fly (:func:`fleet_digest`), None
+        when no aircraft fly (unicycle). A point's profiles do not depend on the replicate's seed."""
+        if self.mode == "unicycle":
+            return None
+        if point not in self._fleet_keys:
+            if len(self._fleet_keys) >= FLEET_KEYS_KEPT:
+                self._fleet_keys.clear()
+            self._fleet_keys[point] = fleet_digest(self.prepare(point).profiles)
+        return self._fleet_keys[point]
 
     def point(self, p: int) -> tuple:
         """Design point ``p``'s values, in ``keys`` order (the grid in row-major order)."""
@@ -86,9 +115,13 @@ class Campaign:
         return (self.spec(k) for k in range(self.n_runs))
 
     def run_key(self, spec: RunSpec) -> str:
-        """What a stored run must match to be reused: the base file, the mode, the overrides
-        (and the search directories, when given)."""
+        """What a stored run must match to be reused: the base file, the mode, the overrides (and
+        the search directories, when given), and where aircraft fly the profiles they fly as
+        flown (their tables, their models' files), wherever those were found."""
         extra = [list(self.aircraft_path)] if self.aircraft_path else []  # keys of campaigns without them stay as they were
+        fleet = self.fleet_key(spec.point)
+        if fleet is not None:  # a unicycle campaign's keys stay as they were: its runs read no profile
+            extra.append({"profiles": fleet})
         return digest(json.dumps([self.base_digest, self.mode, list(spec.overrides), *extra]).encode())
 
     def command(self, spec: RunSpec) -> str:
@@ -144,16 +177,11 @@ def load_sweep(path, aircraft_path=()) -> Campaign:
 
 def _check_design_points(campaign: Campaign, source: str):
     """Bad keys or values show now, before hours of runs: every design point's scenario, for the mode."""
-    from harness.config.search import search_path
-    from harness.sim.setup import prepare_run
-
-    dirs = search_path(campaign.base.parent, campaign.aircraft_path)
     for p in range(campaign.n_points):
         spec = campaign.spec(p * campaign.seeds)
         where = f"design point {p}" + (f" ({', '.join(f'{k}={toml_literal(v)}' for k, v in spec.values)})" if spec.values else "")
         try:
-            scenario = scenario_from_table(campaign.base_table, str(campaign.base), spec.overrides, dirs)
-            prepare_run(scenario, campaign.mode, str(campaign.base), spec.overrides)
+            campaign.prepare(p)
         except ConfigError as exc:
             detail = "; ".join(exc.render().splitlines())
             raise ConfigError(source, [Problem(where, ABSENT, detail, note=True)]) from None

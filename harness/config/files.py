@@ -24,6 +24,7 @@ def read_table(path, kind: str = "settings") -> dict:
     """The top-level table of a TOML or JSON file; ``kind`` names the file in messages."""
     source = str(path)
     fmt = "JSON" if is_json(path) else "TOML"
+    a = "an" if kind[:1].lower() in "aeiou" else "a"  # "an aircraft profile file", "a scenario ... file"
 
     def fail(expected):
         return ConfigError(source, [Problem("", ABSENT, expected)])
@@ -31,13 +32,13 @@ def read_table(path, kind: str = "settings") -> dict:
     try:
         data = Path(path).read_bytes()
     except FileNotFoundError:
-        raise fail(f"no such file (expected a {kind} file)") from None
+        raise fail(f"no such file (expected {a} {kind} file)") from None
     except IsADirectoryError:
-        raise fail(f"is a directory, expected a {kind} file") from None
+        raise fail(f"is a directory, expected {a} {kind} file") from None
     except PermissionError:
         raise fail(f"cannot be read (permission denied); expected a readable {kind} file") from None
     except OSError as exc:
-        raise fail(f"cannot be read ({exc.strerror}); expected a {kind} file") from None
+        raise fail(f"cannot be read ({exc.strerror}); expected {a} {kind} file") from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -46,13 +47,13 @@ def read_table(path, kind: str = "settings") -> dict:
     try:
         table = json.loads(text) if fmt == "JSON" else tomllib.loads(text)
     except RecursionError:
-        raise fail(f"not a {kind} file: nested more than {MAX_DEPTH} levels deep") from None
+        raise fail(f"not {a} {kind} file: nested more than {MAX_DEPTH} levels deep") from None
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
         raise fail(f"not valid {fmt}: {exc}") from None
     if not isinstance(table, dict):
         raise fail(f"a {fmt} object (a table of keys) at the top level, got {type(table).__name__}")
     if _depth(table) > MAX_DEPTH:
-        raise fail(f"not a {kind} file: nested more than {MAX_DEPTH} levels deep")
+        raise fail(f"not {a} {kind} file: nested more than {MAX_DEPTH} levels deep")
     return table
 
 

@@ -10,6 +10,7 @@ the same aircraft wherever the profile files are now.
 """
 
 import dataclasses
+import difflib
 import re
 
 from harness.config.profiles import Profile, load_profile_file, override_profile, profile_of_record
@@ -40,9 +41,11 @@ def resolve_fleet(agents, aircraft_keys, type_overrides, search_dirs, recorded, 
     for name in type_overrides:
         if name not in flown_types:
             flying = ", ".join(f'"{t}"' for t in flown_types)
+            close = difflib.get_close_matches(name, flown_types, n=1)
+            hint = f' (did you mean "{close[0]}"?)' if close else ""
             problems.append(Problem(
                 f"profiles.{_key(name)}", type_overrides[name],
-                f"overrides an aircraft no agent flies (the agents fly {flying}): an override is applied or refused, never ignored",
+                f"overrides an aircraft no agent flies{hint} (the agents fly {flying}): an override is applied or refused, never ignored",
                 note=True,
             ))
     by_type: dict[str, Profile] = {}
@@ -85,6 +88,25 @@ def _leaf_keys(table: dict, prefix: str = "") -> list[str]:
         key = f"{prefix}{name}"
         keys += _leaf_keys(value, f"{key}.") if isinstance(value, dict) and value else [key]
     return keys
+
+
+def profile_override_keys(scenario) -> list[str]:
+    """Every profile key the scenario overrides, as its key path (``profiles.aerosonde.gains.roll_kp``,
+    ``agents[1].profile.gains.turn_ki``)."""
+    keys = [f"profiles.{_key(name)}.{k}" for name, table in scenario.profiles.items() for k in _leaf_keys(table)]
+    for n, agent in enumerate(scenario.agents):
+        keys += [f"agents[{n}].profile.{k}" for k in _leaf_keys(agent.profile)]
+    return keys
+
+
+def unflown_overrides_note(scenario, mode: str, most: int = 3) -> str | None:
+    """What ``check`` and ``run`` say when a mode that flies no aircraft is given profile
+    overrides: validated, but they change nothing this run flies."""
+    keys = profile_override_keys(scenario) if mode == "unicycle" else []
+    if not keys:
+        return None
+    shown = ", ".join(keys[:most]) + (f" and {len(keys) - most} more" if len(keys) > most else "")
+    return f"note: the profile overrides ({shown}) are valid, but affect only 6dof and twin runs: a unicycle run flies no aircraft"
 
 
 def describe_fleet(scenario, most: int = 5) -> list[str]:

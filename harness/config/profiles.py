@@ -23,7 +23,7 @@ from controllers.envelope import lateral_accel_max_mps2, turn_rate_limit_rad_s
 from controllers.autopilot import AutopilotGains
 from harness.output.files import write_text_atomic
 from harness.config.files import read_table
-from harness.config.schema import ABSENT, ConfigError, Problem, build, setting, show, to_table
+from harness.config.schema import ABSENT, NAME_DOC, NAME_PATTERN, ConfigError, Problem, build, setting, show, to_table
 from harness.config.search import (
     PACKAGE_DIR, NotFound, available_profiles, bundled_model, find_model, find_profile, model_file, own_directory, search_path,
 )
@@ -36,12 +36,11 @@ __all__ = [
 PROFILE_DIR = PACKAGE_DIR / "profiles"
 MODEL_DIR = PACKAGE_DIR / "models"
 FIXED_KEYS = ("name", "model")  # which aircraft it is: a scenario names another profile instead of overriding these
-# Bounds that keep every figure finite (as the scenario's do): a profile describes an aircraft.
-FAST_MPS = 1000.0
+# Bounds that keep every figure finite (as the scenario's do): a profile describes an aircraft,
+# so its airspeeds are bounded tighter than a scenario's speeds (SPEED_MAX_MPS there).
+AIRSPEED_MAX_MPS = 1000.0
 HIGH_M = 30000.0
 GAIN_MAX = 1e6
-NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]*"  # a file or folder name: no path separators, no leading dot
-NAME_DOC = "letters, digits, _ . - (starting with a letter or digit)"
 
 @dataclass(frozen=True, kw_only=True)
 class Model:
@@ -54,10 +53,10 @@ class Model:
 
 @dataclass(frozen=True, kw_only=True)
 class Envelope:
-    v_min_mps: float = setting(gt=0, le=FAST_MPS, unit="m/s", doc="lowest airspeed the autopilot may be asked to hold")
-    v_max_mps: float = setting(gt=0, le=FAST_MPS, unit="m/s", doc="highest airspeed the autopilot may be asked to hold")
-    cruise_mps: float = setting(gt=0, le=FAST_MPS, unit="m/s", doc="speed scale: the paper's Vmax = 1 maps to this")
-    bank_max_deg: float = setting(gt=0, lt=90, unit="deg", doc="bank limit of the turn command")
+    v_min_mps: float = setting(gt=0, le=AIRSPEED_MAX_MPS, unit="m/s", doc="lowest airspeed the autopilot may be asked to hold")
+    v_max_mps: float = setting(gt=0, le=AIRSPEED_MAX_MPS, unit="m/s", doc="highest airspeed the autopilot may be asked to hold")
+    cruise_mps: float = setting(gt=0, le=AIRSPEED_MAX_MPS, unit="m/s", doc="speed scale: the paper's Vmax = 1 maps to this")
+    bank_max_deg: float = setting(gt=0, lt=90, unit="deg", doc="bank limit of the turn command; below `limits.max_bank_deg`")
     bank_rate_max_dps: float = setting(gt=0, le=3600, unit="deg/s", doc="bank-rate limit of the turn command")
 
     def cross_checks(self):
@@ -131,6 +130,14 @@ class Profile:
     source_file: Path | None = setting(None, derived=True)
     jsbsim: JSBSimModel | None = setting(None, derived=True)  # the model it flies, found on the search path
     recorded: bool = setting(False, derived=True)  # read back from a summary's record (of source_file's profile)
+
+    def cross_checks(self):
+        # a commanded bank at or beyond the loss-of-control limit would end every hard turn as a divergence
+        if not self.envelope.bank_max_deg < self.limits.max_bank_deg:
+            yield "envelope.bank_max_deg", self.envelope.bank_max_deg, (
+                f"a number < limits.max_bank_deg ({self.limits.max_bank_deg:g}) (deg): the bank the autopilot "
+                "may command must stay below the bank that counts as a loss of control"
+            )
 
     def turn_rate_limit_rad_s(self, speed_mps: float) -> float:
         """Steady coordinated turn at the bank limit: g tan(phi_max) / V."""

@@ -23,20 +23,19 @@ from harness.config.laws import DEFAULT_LAW, LawNotFound, resolve_law
 from harness.config.overrides import apply_overrides
 from harness.config.fleet import resolve_fleet
 from harness.config.profiles import Profile
-from harness.config.schema import ABSENT, INT64, ConfigError, Problem, build, setting
+from harness.config.schema import ABSENT, INT64, NAME_DOC, NAME_PATTERN, ConfigError, Problem, build, setting  # noqa: F401 (NAME_*: read from here too)
 from harness.config.search import search_path
 
-NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]*"
-NAME_DOC = "letters, digits, _ . - (starting with a letter or digit)"
 # Agent ids: no "-", which joins the two ids of a pair in recordings (a-b)
 ID_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.]*"
 ID_DOC = "letters, digits, _ . (no -, which joins pair names)"
 DEFAULT_AIRCRAFT = "aerosonde"
 MODES = ("unicycle", "6dof", "twin")  # unicycle: as written; 6dof: mapped onto aircraft; twin: both
 WORLDS = ("unicycle", "6dof")  # what a mode flies: twin flies both
-# Bounds that keep every figure finite: 1000 km, 10 km/s, a day.
+# Bounds that keep every figure finite: 1000 km, 10 km/s, a day (an aircraft's own airspeed
+# bound is the profile's, harness.config.profiles.AIRSPEED_MAX_MPS).
 FAR_M = 1e6
-FAST_MPS = 1e4
+SPEED_MAX_MPS = 1e4
 # The pair metrics keep ~89 bytes for each of N (N - 1) / 2 pairs: 5000 agents hold 1.1 GB.
 MAX_AGENTS = 5000
 PAIR_BYTES = 89
@@ -99,8 +98,8 @@ class Agent:
     )
     # The envelope: may also be given once for all agents in [agent_defaults].
     radius_m: float = setting(1.0, gt=0, le=1e5, unit="m", scale="length", doc="collision radius r_i")
-    v_min_mps: float = setting(0.8, gt=0, le=FAST_MPS, unit="m/s", scale="speed", doc="minimum speed Vmin")
-    v_max_mps: float = setting(1.0, gt=0, le=FAST_MPS, unit="m/s", scale="speed", doc="maximum speed Vmax; >= v_min_mps")
+    v_min_mps: float = setting(0.8, gt=0, le=SPEED_MAX_MPS, unit="m/s", scale="speed", doc="minimum speed Vmin")
+    v_max_mps: float = setting(1.0, gt=0, le=SPEED_MAX_MPS, unit="m/s", scale="speed", doc="maximum speed Vmax; >= v_min_mps")
     turn_rate_limit_dps: float | None = setting(
         None, gt=0, le=1e5, unit="deg/s", scale="rate", doc="turn-rate limit |u| <= u_max; absent: none (the paper's assumption)"
     )
@@ -312,8 +311,10 @@ def _parse_agents(raw: dict, problems: list[Problem]):
         defaults = {}
     for name in defaults:
         if name not in ENVELOPE_KEYS:
+            close = difflib.get_close_matches(name, ENVELOPE_KEYS, n=1, cutoff=0.5)
+            hint = f' (did you mean "{close[0]}"?)' if close else ""
             problems.append(
-                Problem(f"agent_defaults.{name}", defaults[name], f"; allowed keys: {', '.join(ENVELOPE_KEYS)}", unknown=True)
+                Problem(f"agent_defaults.{name}", defaults[name], f"{hint}; allowed keys: {', '.join(ENVELOPE_KEYS)}", unknown=True)
             )
     defaults = {k: v for k, v in defaults.items() if k in ENVELOPE_KEYS}
     agents = raw.get("agents", ABSENT)

@@ -22,6 +22,10 @@ from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 from controllers.lawkit import METADATA_KEY, SCALES, Setting  # noqa: F401 (SCALES: read from here too)
 
 INT64 = 2**63  # integers are held in 64 bits by numpy and JSON readers alike
+# A name that becomes a file or folder name (a run, a campaign, a profile, a model): no path
+# separators, no leading dot.
+NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]*"
+NAME_DOC = "letters, digits, _ . - (starting with a letter or digit)"
 
 # A TOML scalar: what a design point may set a key to.
 Scalar = typing.Union[bool, int, float, str]
@@ -62,13 +66,21 @@ class ConfigError(Exception):
         self.overridden = overridden
         super().__init__(self.render())
 
+    def set_by_override(self, key: str) -> bool:
+        """Whether an override set ``key``, a key inside it (the problem at ``profiles.X`` of
+        ``--set profiles.X.gains.roll_kp=...``) or a table holding it (``--set 'law={...}'``)."""
+        return any(
+            key == o or o.startswith((f"{key}.", f"{key}[")) or key.startswith((f"{o}.", f"{o}["))
+            for o in self.overridden
+        )
+
     def render(self) -> str:
         lines = []
         for p in self.problems:
             if not p.key:  # a problem with the source as a whole (missing file, TOML syntax)
                 lines.append(f"{self.source}: {p.expected}")
                 continue
-            where = f"{p.key} (set by --set)" if p.key in self.overridden else p.key
+            where = f"{p.key} (set by --set)" if self.set_by_override(p.key) else p.key
             if p.unknown:
                 lines.append(f"{self.source}: {where}: unknown key{p.expected}")
             elif p.note:

@@ -7,9 +7,10 @@ from pathlib import Path
 
 from aircraft.jsbsim_fleet import SetupError
 from aircraft.linear_model import linearize
+from harness.config.overrides import parse_value
 from harness.config.profiles import Gains, profile_argument, write_gains
 from harness.config.search import search_path
-from harness.config.schema import ABSENT, ConfigError, Problem
+from harness.config.schema import ABSENT, ConfigError, Problem, build, to_table
 from harness.gains.analysis import analyse, design_points
 from harness.gains.design import DesignError, design_gains
 from harness.gains.report import render, write_report
@@ -17,23 +18,36 @@ from harness.gains.report import render, write_report
 EXIT_OK, EXIT_FAILED = 0, 1
 
 
-def _gain_overrides(items) -> dict:
-    names = {f.name for f in dataclasses.fields(Gains)}
-    overrides, problems = {}, []
+def checked_gain_changes(gains: Gains, changed: dict, source: str, prefix: str = "", problems=None) -> dict:
+    """``changed`` ({"roll_kp": 0.3}) laid over ``gains`` and validated as a profile's own
+    ``[gains]`` keys are (bounds, units, unknown names with a "did you mean"): the changed
+    values as the schema reads them, or ConfigError from ``source`` naming each bad one
+    (``prefix`` before its name)."""
+    problems = list(problems or ())
+    built = build(Gains, {**to_table(gains), **changed}, prefix, problems)
+    if problems:
+        raise ConfigError(source, problems)
+    return {name: getattr(built, name) for name in changed}
+
+
+def _gain_overrides(items, gains: Gains) -> dict:
+    """``NAME=VALUE`` items (``--set``) as gains, see :func:`checked_gain_changes`."""
+    raw, problems = {}, []
     for item in items:
         key, sep, value = item.partition("=")
-        key = key.strip()
-        try:
-            if not sep or key not in names:
-                raise ValueError
-            overrides[key] = float(value)
-            if not overrides[key] >= 0 or overrides[key] == float("inf"):
-                raise ValueError
-        except ValueError:
-            problems.append(Problem(key, value if sep else ABSENT, f"NAME=NUMBER (>= 0, finite) with NAME one of {', '.join(sorted(names))}"))
-    if problems:
-        raise ConfigError("--set", problems)
-    return overrides
+        if not sep:
+            problems.append(Problem(key.strip(), ABSENT, "NAME=VALUE, a gain of the profile's [gains] table, e.g. roll_kp=0.3"))
+            continue
+        raw[key.strip()] = parse_value(value.strip())
+    return checked_gain_changes(gains, raw, "--set", problems=problems)
+
+
+def _written_by(name: str, overrides: dict) -> str:
+    """The comment a written [gains] table carries: how its values were chosen."""
+    said = f"designed by `harness gains {name} --write` from [design]"
+    if overrides:
+        said += f", with {', '.join(overrides)} set by hand"
+    return said
 
 
 def _trim_failure(profile, exc: SetupError) -> Problem:
@@ -57,7 +71,7 @@ def gains_command(aircraft: str, sets, write: bool, out: Path, progress=None, ai
     HARNESS_AIRCRAFT_PATH, the package's) or a profile file."""
     profile = profile_argument(aircraft, search_path(Path.cwd(), aircraft_path))
     path = profile.source_file
-    overrides = _gain_overrides(sets)
+    overrides = _gain_overrides(sets, profile.gains)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # python-control's notes on discrete-time margins and unused signals
         cruise = design_points(profile)[1]
@@ -77,6 +91,6 @@ def gains_command(aircraft: str, sets, write: bool, out: Path, progress=None, ai
         if not analysis.passed:
             print(f"harness gains: the designed gains fail their checks; {path} left unchanged", file=sys.stderr)
             return EXIT_FAILED
-        write_gains(path, gains, f"designed by `harness gains {profile.name} --write` from [design]")
+        write_gains(path, gains, _written_by(profile.name, overrides))
         print(f"gains written to {path}")
     return EXIT_OK if analysis.passed else EXIT_FAILED

@@ -109,7 +109,8 @@ def build_summary(setup, runs: list) -> Summary:
         expect=evaluate(flown.expect.for_world(head.kind), result),
         scenario=to_table(setup.scenario),
         flown_scenario=to_table(flown) if setup.mode != "unicycle" else None,
-        aircraft={t: ProfileRecord.of(p) for t, p in setup.scenario.aircraft_profiles.items()} if setup.mode != "unicycle" else None,
+        # every mode: loading resolves every agent's profile, so a rerun needs them (or their files) in any mode
+        aircraft={t: ProfileRecord.of(p) for t, p in setup.scenario.aircraft_profiles.items()},
         scaling=setup.scaling,
         twin=twin,
     )

@@ -202,8 +202,9 @@ class Summary:
     expect: ExpectResult
     scenario: dict  # the fully resolved scenario, as written (rerun it: harness run summary.json)
     flown_scenario: dict | None = optional()  # 6-DOF: in SI units, as the aircraft flew it
-    # 6-DOF: per aircraft type, its profile file and model and the full profile flown (with the
-    # scenario's [profiles.TYPE] overrides; an agent's own are in `scenario`): a rerun flies these
+    # per aircraft type (every mode: loading resolves them all), its profile file and model and the
+    # full profile (with the scenario's [profiles.TYPE] overrides; an agent's own are in `scenario`):
+    # a rerun flies these
     aircraft: dict[str, ProfileRecord] | None = optional()
     scaling: Scaling | None = optional()
     twin: Twin | None = optional()

@@ -5,6 +5,9 @@ geometry), then the sensor's noise and dropout, then its latency; the law
 (resolved from ``law.kind``, :mod:`harness.config.laws`) turns what is
 perceived and the route's target heading into ``(u, v)``. This is the one
 place a law is called; a stateful law's state lives here between law steps.
+A law is code from anywhere: it gets read-only views of the harness's arrays,
+and whatever it raises or returns that is not one number per agent ends the
+run with a failure report, as a NaN command does.
 """
 
 import collections
@@ -33,24 +36,38 @@ class Command:
 
 
 NOTHING = Perception(*(np.zeros(0, dtype=np.int64),) * 2, *(np.zeros(0),) * 2)
+UNSET = object()  # a stateful law's state before its first step
 
 
 class LawFailure(Exception):
-    """The law gave an agent a command that cannot be flown (NaN or inf): the run ends with a failure."""
+    """The law gave an agent a command that cannot be flown (NaN or inf), or the law itself failed
+    (it raised, or returned something else than one value per agent): the run ends with a failure."""
 
     def __init__(self, agent: int, cause: str):
         self.agent, self.cause = agent, cause
         super().__init__(cause)
 
 
+def read_only(array) -> np.ndarray:
+    """A view the law can read but not write (writing raises ValueError): its inputs are the harness's own arrays."""
+    view = np.asarray(array).view()
+    view.flags.writeable = False
+    return view
+
+
+def read_only_perception(p: Perception) -> Perception:
+    return Perception(i=read_only(p.i), j=read_only(p.j), bearing_rad=read_only(p.bearing_rad), distance_m=read_only(p.distance_m))
+
+
 class Guidance:
     def __init__(self, setup: RunSetup):
         a = self.agents = setup.agents
-        self.params = setup.law
+        self.law_setup = setup.law  # the law as the run flies it; law_params are the law's own parameters
         law = setup.law.resolved
         self.law, self.law_params, self.stateful = law.function, setup.law.params, law.declaration.stateful
+        self.initial_state = law.declaration.initial_state
         self.law_name = law.kind
-        self.law_state = law.declaration.initial_state(a.n, self.law_params) if self.stateful else None
+        self.law_state = UNSET  # a stateful law's, made at its first step (where a failure of initial_state is reported)
         self.law_hz = setup.rates.law_hz
         self.errors = setup.sensor_errors
         self.latency_steps = setup.latency_steps
@@ -82,34 +99,60 @@ class Guidance:
         i, j, dist = pairs
         near = dist <= self.sense_range_m  # cheap prefilter: only these can be sensed
         si, sj = i[near], j[near]
-        perception = sense(q, theta, self.agents.radius_m, np.concatenate((si, sj)), np.concatenate((sj, si)), self.params.sensor)
+        setup = self.law_setup
+        perception = sense(q, theta, self.agents.radius_m, np.concatenate((si, sj)), np.concatenate((sj, si)), setup.sensor)
         self.measured.append(degrade(perception, self.errors, step))
         perceived = self.measured[0] if len(self.measured) > self.latency_steps else NOTHING
         q_o, q_d = self.leg_ends
-        theta_t = target_heading(q, q_o, q_d, self.params.navigation.Kp, self.params.navigation.Rp_m)
+        theta_t = target_heading(q, q_o, q_d, setup.navigation.Kp, setup.navigation.Rp_m)
         inputs = LawInputs(
-            theta_rad=theta, theta_t_rad=theta_t, perception=perceived, v_min_mps=self.agents.v_min_mps,
-            v_max_mps=self.agents.v_max_mps, K_per_s=self.params.navigation.K_per_s, sensor=self.params.sensor,
-            time_s=step / self.law_hz, period_s=1.0 / self.law_hz,
+            theta_rad=read_only(theta), theta_t_rad=read_only(theta_t), perception=read_only_perception(perceived),
+            v_min_mps=read_only(self.agents.v_min_mps), v_max_mps=read_only(self.agents.v_max_mps),
+            K_per_s=setup.navigation.K_per_s, sensor=setup.sensor, time_s=step / self.law_hz, period_s=1.0 / self.law_hz,
         )
-        if self.stateful:
-            u, v, w_max, self.law_state = self.law(inputs, self.law_params, self.law_state)
-        else:
-            u, v, w_max = self.law(inputs, self.law_params)
-        u, v, w_max = self._checked(u, v, w_max, active)
+        u, v, w_max = self._checked(self._call(inputs, active), active)
         # beyond pi/2 the field of view tapers (beta_a < 1): a target there weighs in by its bearing
         edge = np.zeros(self.agents.n, dtype=bool)
         edge[perceived.i[np.abs(perceived.bearing_rad) > np.pi / 2]] = True
         return Command(u, v, w_max, theta_t, wrap_angle(theta_t - theta), edge)
 
-    def _checked(self, u, v, w_max, active):
-        """The law's output as float arrays of one value per agent; a non-finite command for an active agent is a failure."""
+    def _fail(self, active, cause: str) -> LawFailure:
+        """A failure of the law step as a whole, reported against the first agent still flying."""
+        k = 0 if active is None or not active.any() else int(np.argmax(active))
+        return LawFailure(k, f"law {self.law_name} {cause} (at a law step of the whole fleet; the first agent flying is named)")
+
+    def _call(self, inputs: LawInputs, active):
+        """The law's ``(u, v, w_max)``, keeping a stateful law's new state; whatever it raises is a failure."""
+        expected = 4 if self.stateful else 3
+        try:
+            if self.stateful:
+                if self.law_state is UNSET:
+                    self.law_state = self.initial_state(self.agents.n, self.law_params)
+                out = self.law(inputs, self.law_params, self.law_state)
+            else:
+                out = self.law(inputs, self.law_params)
+        except Exception as exc:  # a law's own bug (or a write to its read-only inputs): a failed run, not a traceback
+            raise self._fail(active, f"raised {type(exc).__name__}: {exc}") from exc
+        if not isinstance(out, (tuple, list)) or len(out) != expected:
+            got = f"{len(out)} values" if isinstance(out, (tuple, list)) else f"a {type(out).__name__}"
+            names = "(u, v, w_max, state)" if self.stateful else "(u, v, w_max)"
+            raise self._fail(active, f"returned {got}; expected a tuple {names}")
+        if self.stateful:
+            self.law_state = out[3]
+        return out[:3]
+
+    def _checked(self, command, active):
+        """The law's output as float arrays of one value per agent (copies: the law keeps nothing the
+        run flies); a non-finite command for an active agent is a failure."""
         n = self.agents.n
         out = []
-        for name, value in (("turn rate", u), ("speed", v), ("w_max", w_max)):
-            value = np.asarray(value, dtype=float)
+        for name, value in zip(("turn rate", "speed", "w_max"), command):
+            try:
+                value = np.array(value, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise self._fail(active, f"returned a {name} that is not numbers ({exc})") from exc
             if value.shape != (n,):
-                raise ValueError(f"law {self.law_name}: returned a {name} of shape {value.shape}; expected one value per agent, ({n},)")
+                raise self._fail(active, f"returned a {name} of shape {value.shape}; expected one value per agent, ({n},)")
             out.append(value)
         bad = ~(np.isfinite(out[0]) & np.isfinite(out[1]))
         if active is not None:

@@ -12,7 +12,8 @@ time ``tick / tick_rate``, never accumulated):
   5. the recorder samples and the time series takes its rows; the world
      advances to the next law step (the 6-DOF world runs its autopilot at
      its own rate and every FDM each tick).
-The state at the end of the duration is observed too, so samples cover it.
+The state at the end of the duration is observed too, so samples cover it; a
+failing step's state is a row of the time series (without a command).
 """
 
 import math
@@ -162,6 +163,10 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         diverged = world.failure(obs)
         if diverged is not None:
             failure = Failure(a.ids[diverged[0]], rates.time_s(tick), diverged[1])
+            # the state that ended the run, in the series (no command); its margin over the
+            # finite positions only: the separation monitor does not observe this step
+            seen = active & np.isfinite(obs.position_m).all(axis=1)
+            rows.add(tick, obs, active, finder.pairs(obs.position_m, seen, pair_range_m))
             recorder.failed(tick, failure)
             ended_by = "failure"
             break
@@ -198,6 +203,7 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
             command = guidance.command(obs.position_m, obs.theta_rad, pairs, tick // step_ticks, active)
         except LawFailure as exc:
             failure = Failure(a.ids[exc.agent], rates.time_s(tick), exc.cause)
+            rows.add(tick, obs, flying, observed)  # the step the law failed at, without its command
             recorder.failed(tick, failure)
             ended_by = "failure"
             break
