@@ -36,6 +36,32 @@ settings.register_profile("dev", deadline=None, print_blob=True)
 settings.load_profile("ci" if os.environ.get("CI") else os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
+def derived(text: str, *replacements) -> str:
+    """A scenario's text with each (old, new) replaced; every old must be there (else the shipped file changed: derive again)."""
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new)
+    return text
+
+
+# The paper's head-on at 40 m instead of 100 m: they meet within 20 s and arrive within 60 s;
+# and the same pair crossing (the east agent comes from the north instead), given 90 s. Small
+# suites for the baseline tests are made of these.
+SHORT_HEAD_ON = derived(
+    (SCENARIOS / "paper_head_on.toml").read_text(),
+    ('name = "paper_head_on"', 'name = "head_on"'), ("duration_s = 150.0", "duration_s = 60.0"),
+    ("start_m = [-50.0, 0.0]", "start_m = [-20.0, 0.0]"), ("start_m = [50.0, 0.0]", "start_m = [20.0, 0.0]"),
+    ("waypoints_m = [[50.0, 0.0]]", "waypoints_m = [[25.0, 0.0]]"), ("waypoints_m = [[-50.0, 0.0]]", "waypoints_m = [[-25.0, 0.0]]"),
+    ("all_arrive_within_s = 150.0", "all_arrive_within_s = 60.0"),
+)
+SHORT_CROSSING = derived(
+    SHORT_HEAD_ON,
+    ('name = "head_on"', 'name = "crossing"'), ("duration_s = 60.0", "duration_s = 90.0"),
+    ("start_m = [20.0, 0.0]\nheading_deg = 270.0", "start_m = [0.0, 20.0]\nheading_deg = 180.0"),
+    ("waypoints_m = [[-25.0, 0.0]]", "waypoints_m = [[0.0, -25.0]]"), ("all_arrive_within_s = 60.0", "all_arrive_within_s = 90.0"),
+)
+
+
 def scenario_path(name) -> Path:
     """A shipped scenario by name, or any path."""
     path = Path(name)

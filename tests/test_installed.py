@@ -23,7 +23,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from conftest import ROOT, SCENARIOS
+from conftest import ROOT, SCENARIOS, SHORT_CROSSING, SHORT_HEAD_ON, derived
 
 pytestmark = pytest.mark.slow
 
@@ -33,34 +33,16 @@ PACKAGES = ("harness", "aircraft", "controllers")
 TIMEOUT_S = 600  # per command: a pip install from an empty cache downloads a few hundred MB
 
 
-def _derive(text: str, *replacements) -> str:
-    for old, new in replacements:
-        assert old in text, old  # the shipped file changed: derive again
-        text = text.replace(old, new)
-    return text
-
-
 HEAD_ON = (SCENARIOS / "paper_head_on.toml").read_text()
 # The paper's head-on, flown by the new aircraft: paper units, so the whole encounter (they pass
 # each other at about 47 paper seconds and arrive at about 86) costs a few seconds of JSBSim.
-MYCESSNA_HEAD_ON = _derive(HEAD_ON, ('name = "paper_head_on"', 'name = "head_on"'),
+MYCESSNA_HEAD_ON = derived(HEAD_ON, ('name = "paper_head_on"', 'name = "head_on"'),
                            ("[agent_defaults]\n", '[agent_defaults]\naircraft = "mycessna"\n'))
 # For laws without Ra (an unknown key for them); the file's own kind stays roelofsen2015.
-HEAD_ON_WITHOUT_RA = _derive(HEAD_ON, ('name = "paper_head_on"', 'name = "laws_head_on"'), ("Ra_m = 4.0\n", ""))
+HEAD_ON_WITHOUT_RA = derived(HEAD_ON, ('name = "paper_head_on"', 'name = "laws_head_on"'), ("Ra_m = 4.0\n", ""))
 # A suite of two: the head-on at 40 m instead of 100 m, and a crossing; unicycle only.
-SUITE_HEAD_ON = _derive(
-    HEAD_ON,
-    ('name = "paper_head_on"', 'name = "head_on"'), ("duration_s = 150.0", "duration_s = 60.0"),
-    ("start_m = [-50.0, 0.0]", "start_m = [-20.0, 0.0]"), ("start_m = [50.0, 0.0]", "start_m = [20.0, 0.0]"),
-    ("waypoints_m = [[50.0, 0.0]]", "waypoints_m = [[25.0, 0.0]]"), ("waypoints_m = [[-50.0, 0.0]]", "waypoints_m = [[-25.0, 0.0]]"),
-    ("all_arrive_within_s = 150.0", 'all_arrive_within_s = 60.0\nmodes = ["unicycle"]'),
-)
-SUITE_CROSSING = _derive(
-    SUITE_HEAD_ON,
-    ('name = "head_on"', 'name = "crossing"'), ("duration_s = 60.0", "duration_s = 90.0"),
-    ("start_m = [20.0, 0.0]\nheading_deg = 270.0", "start_m = [0.0, 20.0]\nheading_deg = 180.0"),
-    ("waypoints_m = [[-25.0, 0.0]]", "waypoints_m = [[0.0, -25.0]]"), ("all_arrive_within_s = 60.0", "all_arrive_within_s = 90.0"),
-)
+SUITE_HEAD_ON = derived(SHORT_HEAD_ON, ("all_arrive_within_s = 60.0", 'all_arrive_within_s = 60.0\nmodes = ["unicycle"]'))
+SUITE_CROSSING = derived(SHORT_CROSSING, ("all_arrive_within_s = 90.0", 'all_arrive_within_s = 90.0\nmodes = ["unicycle"]'))
 FAST = ("--set", "simulation.tick_rate_hz=20")  # unicycle results hold at any tick rate (conftest.FAST)
 
 
@@ -191,6 +173,7 @@ def test_aircraft_new_adds_a_bundled_jsbsim_model_whose_gains_pass(study, venv, 
     assert f"c172p (bundled: {_site(venv) / 'jsbsim' / 'aircraft' / 'c172p' / 'c172p.xml'})" in r.stdout  # the venv's JSBSim
     profile = tomllib.loads(path.read_text())
     assert profile["name"] == "mycessna" and profile["model"] == {"jsbsim_name": "c172p", "source": "bundled"}
+    # the proposed band lies inside where the 20:80:10 scan trims the c172p (30-60 m/s at 1000 m)
     assert 30.0 <= profile["envelope"]["v_min_mps"] < profile["envelope"]["cruise_mps"] < profile["envelope"]["v_max_mps"] <= 60.0
     assert "Result: **PASS**" in (study / "gains" / "mycessna" / "report.md").read_text()
     assert list(elsewhere.iterdir()) == []  # everything went to --out; nothing in the working directory (JSBout*.csv)

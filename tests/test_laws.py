@@ -137,7 +137,8 @@ def test_the_laws_own_keys_are_read_back_and_scaled_like_any_other():
     assert scenario.law.params.Ra_m == 2.5 and scenario.law.Ra_m == 2.5  # the table's keys, read either way
     setup = prepare_run(scenario, "6dof")
     L = setup.scaling.length_scale_m
-    assert setup.flown.law.params.Ra_m == pytest.approx(2.5 * L, rel=1e-15)  # a length: x L, as law.Rp_m
+    # a length: x L, as law.Rp_m (rel 1e-15: the scaling's one product may round differently from this one)
+    assert setup.flown.law.params.Ra_m == pytest.approx(2.5 * L, rel=1e-15)
     assert setup.flown.law.Rp_m == pytest.approx(1.0 * L, rel=1e-15)
     assert setup.approach_m == setup.flown.law.params.Ra_m  # intrusions are diagnosed from Ra
 

@@ -18,32 +18,11 @@ from harness.campaigns.junit import JunitCase, junit_xml
 from harness.campaigns.suite import default_baselines, suite_cases
 from harness.config.schema import ConfigError
 
-from conftest import ROOT, SCENARIOS, cli
+from conftest import ROOT, SCENARIOS, SHORT_CROSSING, SHORT_HEAD_ON, cli, derived
 
 
-def _derive(text: str, *replacements) -> str:
-    for old, new in replacements:
-        assert old in text, old  # the shipped file changed: derive again
-        text = text.replace(old, new)
-    return text
-
-
-# The paper's head-on at 40 m instead of 100 m: they meet within 20 s and arrive within 60 s.
-HEAD_ON = _derive(
-    (SCENARIOS / "paper_head_on.toml").read_text(),
-    ('name = "paper_head_on"', 'name = "head_on"'), ("duration_s = 150.0", "duration_s = 60.0"),
-    ("start_m = [-50.0, 0.0]", "start_m = [-20.0, 0.0]"), ("start_m = [50.0, 0.0]", "start_m = [20.0, 0.0]"),
-    ("waypoints_m = [[50.0, 0.0]]", "waypoints_m = [[25.0, 0.0]]"), ("waypoints_m = [[-50.0, 0.0]]", "waypoints_m = [[-25.0, 0.0]]"),
-    ("all_arrive_within_s = 150.0", "all_arrive_within_s = 60.0"),
-)
-# The east agent comes from the north instead; checked in the unicycle world only.
-CROSSING = _derive(
-    HEAD_ON,
-    ('name = "head_on"', 'name = "crossing"'), ("duration_s = 60.0", "duration_s = 90.0"),
-    ("start_m = [20.0, 0.0]\nheading_deg = 270.0", "start_m = [0.0, 20.0]\nheading_deg = 180.0"),
-    ("waypoints_m = [[-25.0, 0.0]]", "waypoints_m = [[0.0, -25.0]]"),
-    ("all_arrive_within_s = 60.0", 'all_arrive_within_s = 90.0\nmodes = ["unicycle"]'),
-)
+HEAD_ON = SHORT_HEAD_ON
+CROSSING = derived(SHORT_CROSSING, ("all_arrive_within_s = 90.0", 'all_arrive_within_s = 90.0\nmodes = ["unicycle"]'))  # unicycle only
 ITEMS = ["suite/crossing.toml::unicycle", "suite/head_on.toml::unicycle", "suite/head_on.toml::6dof"]
 
 
@@ -356,7 +335,7 @@ def test_the_plugin_refuses_an_empty_suite_naming_it(tmp_path):
 # -- aircraft kept outside the suite ------------------------------------------
 
 # The head-on flown by "wing", a profile found only on --aircraft-path (the Aerosonde under another name).
-WING_HEAD_ON = _derive(HEAD_ON, ("[agent_defaults]", '[agent_defaults]\naircraft = "wing"'), ("[expect]", '[expect]\nmodes = ["unicycle"]'))
+WING_HEAD_ON = derived(HEAD_ON, ("[agent_defaults]", '[agent_defaults]\naircraft = "wing"'), ("[expect]", '[expect]\nmodes = ["unicycle"]'))
 
 
 @pytest.fixture
@@ -365,7 +344,7 @@ def wing_suite(tmp_path):
     (tmp_path / "suite" / "head_on.toml").write_text(WING_HEAD_ON)
     (tmp_path / "airframes" / "profiles").mkdir(parents=True)
     profile = (ROOT / "aircraft" / "profiles" / "aerosonde.toml").read_text()
-    (tmp_path / "airframes" / "profiles" / "wing.toml").write_text(_derive(profile, ('\nname = "aerosonde"', '\nname = "wing"')))
+    (tmp_path / "airframes" / "profiles" / "wing.toml").write_text(derived(profile, ('\nname = "aerosonde"', '\nname = "wing"')))
     return tmp_path
 
 

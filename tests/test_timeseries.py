@@ -9,7 +9,6 @@ import pytest
 from conftest import cli, scenario_path
 
 import harness.sim.timeseries as collector
-from controllers.lawkit import law
 from harness import read_run, read_timeseries, run
 from harness.results.timeseries import COLUMNS, SCHEMA
 
@@ -191,19 +190,10 @@ def test_a_diverged_run_s_series_holds_the_state_that_ended_it():
     assert summary.time.ended_s < failure.time_s == frame.time_s.max()
 
 
-@law()
-def nan_once_sensed(inputs, params):
-    """A broken law: the second agent's turn rate is NaN once anything is sensed."""
-    u = np.zeros(inputs.n)
-    if len(inputs.perception.i):
-        u[1] = np.nan
-    return u, inputs.v_max_mps, np.zeros(inputs.n)
-
-
 def test_a_law_failure_s_step_is_the_series_last_row(tmp_path):
     no_ra = tmp_path / "head_on.toml"  # the test law takes no Ra_m
     no_ra.write_text(scenario_path("paper_head_on").read_text().replace("Ra_m = 4.0\n", ""))
-    result = run(no_ra, set=("law.kind=test_timeseries:nan_once_sensed",), progress=False)
+    result = run(no_ra, set=("law.kind=test_laws:nan_for_the_second_agent",), progress=False)
     frame, summary = result.timeseries, result.summary
     assert summary.status == "failed" and summary.failure.agent == "east"
     assert frame.time_s.max() == summary.failure.time_s == summary.time.ended_s  # the monitor observed the failing step too

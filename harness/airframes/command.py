@@ -32,8 +32,7 @@ from harness.airframes.propose import PAPER_SPEED_RATIO, PITCH_MAX_DEG, SPEEDS, 
 from harness.airframes.trim_scan import TrimScan, scan_speeds, trim_at, trim_scan
 from harness.config.overrides import apply_overrides, parse_key_path
 from harness.config.profiles import Gains, Profile, load_profile_file
-from harness.config.scenario import NAME_DOC, NAME_PATTERN
-from harness.config.schema import ABSENT, ConfigError, Problem, build
+from harness.config.schema import ABSENT, NAME_DOC, NAME_PATTERN, ConfigError, Problem, build
 from harness.config.search import ENV_VAR, PACKAGE_DIR, model_file
 from harness.gains.analysis import LAW_SEPARATION, GainAnalysis, analyse, design_points
 from harness.gains.design import DesignError, design_gains

@@ -23,7 +23,7 @@ from harness.config.laws import DEFAULT_LAW, LawNotFound, resolve_law
 from harness.config.overrides import apply_overrides
 from harness.config.fleet import resolve_fleet
 from harness.config.profiles import Profile
-from harness.config.schema import ABSENT, INT64, NAME_DOC, NAME_PATTERN, ConfigError, Problem, build, setting  # noqa: F401 (NAME_*: read from here too)
+from harness.config.schema import ABSENT, INT64, NAME_DOC, NAME_PATTERN, ConfigError, Problem, build, setting
 from harness.config.search import search_path
 
 # Agent ids: no "-", which joins the two ids of a pair in recordings (a-b)

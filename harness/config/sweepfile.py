@@ -11,7 +11,8 @@ import math
 from dataclasses import dataclass
 
 from harness.config.overrides import KeyPathError, parse_key_path, split_override
-from harness.config.scenario import MODES, NAME_DOC, NAME_PATTERN
+from harness.config.scenario import MODES
+from harness.config.schema import NAME_DOC, NAME_PATTERN
 from harness.config.schema import ABSENT, INT64, Scalar, setting
 
 # Each run keeps a row (about a kilobyte) in memory and a file on disk: a million runs is

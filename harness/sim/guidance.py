@@ -76,6 +76,7 @@ class Guidance:
         self.leg_ends = current_leg(self.leg, a.waypoints_m, a.n_waypoints, a.start_m)  # (q_o, q_d), recomputed on leg change
         # only pairs this close can be sensed: Rs on the surface distance
         self.sense_range_m = setup.flown.sensing.Rs_m + 2.0 * float(a.radius_m.max())
+        self.v_band_mps = read_only(a.v_min_mps), read_only(a.v_max_mps)  # what every law step hands the law
 
     def initial(self) -> Command:
         """What the agents fly before the first law step: straight at Vmax."""
@@ -107,7 +108,7 @@ class Guidance:
         theta_t = target_heading(q, q_o, q_d, setup.navigation.Kp, setup.navigation.Rp_m)
         inputs = LawInputs(
             theta_rad=read_only(theta), theta_t_rad=read_only(theta_t), perception=read_only_perception(perceived),
-            v_min_mps=read_only(self.agents.v_min_mps), v_max_mps=read_only(self.agents.v_max_mps),
+            v_min_mps=self.v_band_mps[0], v_max_mps=self.v_band_mps[1],
             K_per_s=setup.navigation.K_per_s, sensor=setup.sensor, time_s=step / self.law_hz, period_s=1.0 / self.law_hz,
         )
         u, v, w_max = self._checked(self._call(inputs, active), active)
