@@ -183,7 +183,7 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         previous = obs
         flying, observed = active, pairs  # the step's rows read the fleet as the separation monitor saw it
         if tick == rates.duration_ticks:
-            rows.add(tick, obs, flying, observed)
+            rows.add(tick, obs, flying, observed, limited=(world.limited_ticks > 0) & flying)
             if tick % recorder.every_ticks == 0:
                 recorder.sample(tick, obs, active, command)
             break
@@ -194,7 +194,7 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
             active = active & ~newly
             if not active.any():  # everyone has left the airspace: nothing left to observe
                 ended_by = "all arrived"
-                rows.add(tick, obs, flying, observed)
+                rows.add(tick, obs, flying, observed, limited=(world.limited_ticks > 0) & flying)
                 if tick % recorder.every_ticks == 0:
                     recorder.sample(tick, obs, active, command)
                 break
@@ -210,8 +210,9 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         agents.observe_law(active, command)
         history.add(tick, obs, command, active)
         world.command(command.u_rad_s, command.v_mps)
-        rows.add(tick, obs, flying, observed, command, world.u_applied)
-        recorder.events(tick, separation, (world.limited_ticks > 0) & active)
+        limited = (world.limited_ticks > 0) & active
+        rows.add(tick, obs, flying, observed, command, world.u_applied, limited)
+        recorder.events(tick, separation, limited)
         if tick % recorder.every_ticks == 0:
             recorder.sample(tick, obs, active, command)
         if recorder.every_ticks < step_ticks:

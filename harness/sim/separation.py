@@ -68,8 +68,12 @@ class SeparationMonitor:
             self.min_distance_m, self.min_distance_3d_m, self.min_tick, self._approach_tick,
             self._intruding, self._start_tick, self._episode_min_m, *buf,
         )
-        distance_m, entering, started, ended = buf[0], buf[1][:n_entering], buf[2][:n_started], buf[3][:n_ended]
-        # the rare events, in Python: approaches, intrusions starting and ending
+        self.handle_events(tick, k, i, j, buf[0], buf[1][:n_entering], buf[2][:n_started], buf[3][:n_ended])
+
+    def handle_events(self, tick: int, k, i, j, distance_m, entering, started, ended):
+        """The rare events of one sample, in Python: approaches beginning, intrusions starting
+        and ending (``entering``, ``started``: positions in the observed pairs ``k, i, j``;
+        ``ended``: pair numbers), as the kernel reported them."""
         if self.approach_log is not None:
             for e in entering:
                 self.approach_log.begin(int(k[e]), int(i[e]), int(j[e]))

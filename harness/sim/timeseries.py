@@ -7,6 +7,7 @@ conversions run once per block, when it goes to the sink
 """
 
 import math
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -17,8 +18,20 @@ from harness.results.timeseries import ROWS_PER_GROUP, WORLD_NAMES, columns_for,
 _FIELDS = (
     ("east_m", False), ("north_m", False), ("theta_rad", False), ("speed_mps", False), ("turn_rate_rad_s", False),
     ("u_cmd_rad_s", False), ("u_applied_rad_s", False), ("speed_cmd_mps", False), ("w_max", False), ("theta_t_rad", False),
-    ("margin_m", False), ("bank_rad", True), ("altitude_m", True), ("load_factor_g", True),
+    ("margin_m", False), ("bank_rad", True), ("altitude_m", True), ("load_factor_g", True), ("yaw_rad", True), ("pitch_rad", True),
 )
+
+
+@dataclass(frozen=True, eq=False)
+class StepBlock:
+    """A block of law steps as the loop saw them, handed to the collector's consumers (the
+    recorder): views valid only during the call, so a consumer copies what it keeps."""
+
+    kind: str  # the world: "unicycle" or "6dof"
+    tick: np.ndarray  # (T,) int64: the law steps' ticks
+    active: np.ndarray  # (T, N) bool: the fleet as the separation monitor saw it
+    limited: np.ndarray  # (T, N) bool: the turn-rate (6-DOF: or bank) limit cut an active agent's command over the interval that ended at the step
+    values: dict  # name -> (T, N) float64, the names of _FIELDS (6-DOF ones in 6-DOF only); NaN where the step has no command (the last, a failing one)
 
 
 class NoSeries:
@@ -34,9 +47,13 @@ class NoSeries:
 class SeriesCollector:
     """One world's rows, buffered in blocks of :data:`ROWS_PER_GROUP` rows and handed to ``sink``."""
 
-    def __init__(self, setup, kind: str, sink):
+    def __init__(self, setup, kind: str, sink=None, consumers=()):
+        """``sink``: where the rows go as time-series columns (None: nowhere); ``consumers``:
+        callables handed each block as a :class:`StepBlock` first."""
         a = setup.agents
+        self.kind = kind
         self.sink = sink
+        self.consumers = tuple(consumers)
         self.n = a.n
         self.radius_m = np.ascontiguousarray(a.radius_m, dtype=float)
         self.tick_hz = setup.rates.tick_hz
@@ -46,15 +63,18 @@ class SeriesCollector:
         self.steps = max(1, ROWS_PER_GROUP // max(self.n, 1))  # law steps per block
         self.tick = np.zeros(self.steps, dtype=np.int64)
         self.active = np.zeros((self.steps, self.n), dtype=bool)
+        self.limited = np.zeros((self.steps, self.n), dtype=bool)
         self.values = {name: np.full((self.steps, self.n), np.nan) for name, only_6dof in _FIELDS if self.sixdof or not only_6dof}
         self.k = 0  # steps in the current block
 
-    def add(self, tick: int, obs, active, pairs, command=None, u_applied_rad_s=None):
+    def add(self, tick: int, obs, active, pairs, command=None, u_applied_rad_s=None, limited=False):
         """The state at law step ``tick``: ``active`` and ``pairs`` (i, j, centre distance) as the
-        separation monitor saw them; ``command`` and the command within the envelope, None at the last step."""
+        separation monitor saw them; ``command`` and the command within the envelope, None at the last step;
+        ``limited``: where the limit cut the command over the interval that ended here."""
         k, v = self.k, self.values
         self.tick[k] = tick
         self.active[k] = active
+        self.limited[k] = limited
         v["east_m"][k] = obs.position_m[:, 0]
         v["north_m"][k] = obs.position_m[:, 1]
         v["theta_rad"][k] = obs.theta_rad
@@ -75,6 +95,8 @@ class SeriesCollector:
             v["bank_rad"][k] = obs.bank_rad
             v["altitude_m"][k] = obs.altitude_m
             v["load_factor_g"][k] = obs.load_factor
+            v["yaw_rad"][k] = obs.yaw_rad
+            v["pitch_rad"][k] = obs.pitch_rad
         self.k += 1
         if self.k == self.steps:
             self._flush()
@@ -85,6 +107,16 @@ class SeriesCollector:
 
     def _flush(self):
         k, n, v = self.k, self.n, self.values
+        if self.consumers:
+            steps = StepBlock(self.kind, self.tick[:k], self.active[:k], self.limited[:k], {name: values[:k] for name, values in v.items()})
+            for consume in self.consumers:
+                consume(steps)
+        if self.sink is not None:
+            self._write(k, n, v)
+        self.k = 0
+
+    def _write(self, k, n, v):
+        """The block as time-series columns, to the sink: unit conversions once per block."""
         block = empty_block(self.columns, k * n)  # 6-DOF columns stay NaN for the unicycle world of a twin run
         flat = {name: values[:k].reshape(-1) for name, values in v.items()}
         block["world"][:] = self.world_code
@@ -106,7 +138,6 @@ class SeriesCollector:
             block["bank_deg"] = np.degrees(flat["bank_rad"])
             block["altitude_m"], block["load_factor_g"] = flat["altitude_m"].copy(), flat["load_factor_g"].copy()
         self.sink.write(block)
-        self.k = 0
 
 
 def _compass_deg(theta_rad: np.ndarray) -> np.ndarray:
