@@ -13,6 +13,7 @@ airspeed changes the airspeed), then ``run_ic``, engines running, full trim.
 import contextlib
 import ctypes
 import dataclasses
+import functools
 import io
 import math
 import os
@@ -27,8 +28,15 @@ from aircraft import jsbsim_autopilot
 from aircraft.geodesy import FT_M, LocalFrame, geodetic_above, north_convergence_rad
 from controllers.autopilot import heading_rate
 
-os.environ.setdefault("JSBSIM_DEBUG", "0")  # before the first instance: no banner
-import jsbsim  # noqa: E402
+
+@functools.cache
+def _jsbsim():
+    """The bindings, imported on first use: commands that fly nothing (``harness check``) never load them."""
+    os.environ.setdefault("JSBSIM_DEBUG", "0")  # before the first instance: no banner
+    import jsbsim
+
+    return jsbsim
+
 
 KT_MPS = 1852.0 / 3600.0
 
@@ -73,11 +81,11 @@ class JSBSimModel:
     @property
     def aircraft_path(self) -> Path:
         """The folder holding ``<name>/<name>.xml``."""
-        return Path(self.aircraft_dir or Path(jsbsim.get_default_root_dir()) / "aircraft")
+        return Path(self.aircraft_dir or Path(_jsbsim().get_default_root_dir()) / "aircraft")
 
     @property
     def engine_path(self) -> Path:
-        return Path(self.engine_dir or Path(jsbsim.get_default_root_dir()) / "engine")
+        return Path(self.engine_dir or Path(_jsbsim().get_default_root_dir()) / "engine")
 
 
 @dataclass(frozen=True)
@@ -117,7 +125,7 @@ def _full_trim(fdm) -> str | None:
 
     The trim states its complaint ("Sorry, udot doesn't appear to be
     trimmable") through the logger, which prints on Python's sys.stderr
-    (:class:`_QuietLogger`), or without one from C++, past Python, on file
+    (:func:`_quiet_logger`), or without one from C++, past Python, on file
     descriptors 1 and 2. Both are held for the call: sys.stdout and
     sys.stderr (whatever they are: a notebook's, a redirect's) and the file
     descriptors, pointed at a temporary file, so the console stays clean and
@@ -135,7 +143,7 @@ def _full_trim(fdm) -> str | None:
                 try:
                     fdm["simulation/do_simple_trim"] = 1
                     failed = False
-                except jsbsim.TrimFailureError:
+                except _jsbsim().TrimFailureError:
                     failed = True
         finally:
             _flush_c_stdout()
@@ -150,24 +158,27 @@ def _full_trim(fdm) -> str | None:
     return "; ".join(said)
 
 
-class _QuietLogger(jsbsim.FGLogger):
-    """Keeps JSBSim's warnings and errors, drops its informational chatter."""
+def _quiet_logger():
+    """A logger that keeps JSBSim's warnings and errors and drops its informational chatter."""
 
-    def set_level(self, level):
-        self._show = level >= jsbsim.LogLevel.WARN
+    class QuietLogger(_jsbsim().FGLogger):
+        def set_level(self, level):
+            self._show = level >= _jsbsim().LogLevel.WARN
 
-    def file_location(self, filename, line):
-        pass
+        def file_location(self, filename, line):
+            pass
 
-    def message(self, message):
-        if getattr(self, "_show", False):
-            print(message, end="", flush=True, file=sys.stderr)
+        def message(self, message):
+            if getattr(self, "_show", False):
+                print(message, end="", flush=True, file=sys.stderr)
 
-    def format(self, fmt):
-        pass
+        def format(self, fmt):
+            pass
 
-    def flush(self):
-        pass
+        def flush(self):
+            pass
+
+    return QuietLogger()
 
 
 _LOGGER_SET = False
@@ -175,13 +186,15 @@ _LOGGER_SET = False
 
 def _silence():
     global _LOGGER_SET
+    jsbsim = _jsbsim()
     if not _LOGGER_SET and hasattr(jsbsim, "set_logger"):
-        jsbsim.set_logger(_QuietLogger())
+        jsbsim.set_logger(_quiet_logger())
         _LOGGER_SET = True
 
 
 def _new_fdm(model: JSBSimModel, dt_s: float):
     _silence()
+    jsbsim = _jsbsim()
     root = jsbsim.get_default_root_dir()
     fdm = jsbsim.FGFDMExec(root)
     fdm.set_debug_level(0)

@@ -1,16 +1,27 @@
 """Benchmarks (``harness bench``): measured, never asserted by tests.
 
-Bare JSBSim stepping and the full harness are timed side by side in one
-process, on the same aircraft, trimmed the same way, for the same ticks:
-bare steps the models as JSBSim ships them (no autopilot system) with their
-trim inputs held; the harness flies the law, the autopilots and the metrics.
-Setup (model load, trim) is excluded from all. Each figure is the best of
-``repeats`` runs, alternating them so that machine noise hits all alike; CPU
-time (this process) is reported beside wall time, and the comparisons are
-ratios of CPU times, which a shared machine disturbs least.
+Every figure is CPU time of this process (``time.process_time``) with wall
+time beside it; every comparison is a ratio of CPU times taken in one
+process, the runs compared alternating so that a shared machine's noise hits
+both alike, each the best of ``repeats``. Setup (scenario validation, model
+load, trim) is excluded. Every target is printed beside its figure with
+PASS or MISS.
+
+- ``unicycle``: agent-law-steps per CPU second at fleet sizes up to
+  thousands, with and without recording, the fitted scaling exponent, peak
+  memory (each size in a fresh process) and the per-stage split of a law step.
+- ``record``: the recording's added CPU time and its size per agent-minute.
+- ``6dof``: bare JSBSim stepping against the full harness, the cost between
+  them split into the autopilot systems, the state I/O and the rest.
+- ``sweep``: the parallel speed-up of a 6-DOF campaign.
 """
 
 import dataclasses
+import json
+import math
+import resource
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -19,11 +30,26 @@ import numpy as np
 
 from harness.config.encounters import random_airspace
 from harness.config.scenario import scenario_from_table
-from harness.sim.loop import simulate
 from harness.sim.setup import prepare_run
-from harness.sim.worlds import SixDofWorld
 
 ROOT = Path(__file__).resolve().parent.parent
+AIRCRAFT = ("aerosonde", "c172p")  # the shipped profiles (aircraft/profiles/)
+
+UNICYCLE_SIZES = (2, 10, 100, 1000, 5000)
+# simulated seconds per size: long enough to time, short at thousands of agents
+UNICYCLE_DURATION_S = {2: 200.0, 10: 100.0, 100: 20.0, 1000: 5.0, 5000: 2.0}
+# agent-law-steps per CPU second; at 2 agents the target is 1e5 law steps (2e5 agent-law-steps)
+UNICYCLE_TARGETS = {2: 2e5, 10: 2e5, 1000: 7e5, 5000: 5e5}
+PEAK_MEMORY_TARGET_MIB = {5000: 300.0}
+SCALING_MIN_N = 100  # the exponent is fitted over the sizes from here up
+
+RECORD_OVERHEAD_TARGET = 0.10  # recorded / not - 1, CPU
+RECORD_SIZE_TARGET_MIB = 1.0  # per agent-minute
+RECORD_CASES = (("unicycle", 100, 60.0), ("unicycle", 1000, 20.0), ("6dof", 10, 120.0))
+
+SIXDOF_TARGETS = {10: 1.7, 50: 1.4}  # harness / bare, CPU
+SIXDOF_FLOOR = {10: 1.51, 50: 1.31}  # the world alone (autopilots and state I/O) through the Python bindings
+SWEEP_SPEEDUP_TARGET = 1.8
 
 
 class Clock:
@@ -38,20 +64,227 @@ class Clock:
         self.cpu_s = time.process_time() - self._cpu
 
 
-def bench_setup(n_aircraft: int, aircraft: str, duration_s: float, seed: int = 1):
-    """A random airspace of ``n_aircraft`` at the paper's density, flown by aircraft for ``duration_s``."""
+def verdict(passed: bool) -> str:
+    return "PASS" if passed else "MISS"
+
+
+def best(clocks) -> Clock:
+    return min(clocks, key=lambda c: c.cpu_s)
+
+
+def bench_setup(n_aircraft: int, aircraft: str | None, duration_s: float, seed: int = 1, mode: str = "6dof"):
+    """A random airspace of ``n_aircraft`` at the paper's density, flown in ``mode``
+    (by ``aircraft`` in 6-DOF) for ``duration_s``, rounded to whole law steps."""
     raw = random_airspace(seed, n_aircraft, arena_m=20.0 * n_aircraft**0.5 + 20.0, tick_rate_hz=120, duration_s=1.0)
-    raw["agent_defaults"]["aircraft"] = aircraft
-    setup = prepare_run(scenario_from_table(raw), "6dof")
-    periods = max(1, round(duration_s * setup.rates.law_hz))
-    ticks = periods * setup.rates.law_every_ticks
+    if aircraft is not None:
+        raw["agent_defaults"]["aircraft"] = aircraft
+    setup = prepare_run(scenario_from_table(raw), mode)
+    return with_law_steps(setup, max(1, round(duration_s * setup.rates.law_hz)))
+
+
+def agent_law_steps(setup, summary) -> int:
+    """Law commands computed for agents still flying: each agent's law steps before its arrival
+    (or the end of the run)."""
+    step = setup.rates.law_every_ticks
+    end = round(summary.time.ended_s * setup.rates.tick_hz)
+    total = 0
+    for agent in summary.agents:
+        arrived = agent.arrival_time_s
+        limit = end if arrived is None else min(end, round(arrived * setup.rates.tick_hz))
+        total += -(-limit // step)
+    return total
+
+
+def timed_fly(setup, record: bool, tmp: Path | None = None):
+    """One run (:func:`harness.flight.fly`: loop, monitors, summary), recorded at the default
+    rate or not: (its Clock, its summary, the recording's size in bytes)."""
+    from harness.flight import fly
+
+    if not record:
+        with Clock() as clock:
+            summary = fly(setup)
+        return clock, summary, 0
+    with tempfile.TemporaryDirectory(dir=tmp) as folder:
+        with Clock() as clock:
+            summary = fly(setup, record_dir=Path(folder))
+        size = (Path(folder) / "recording.rrd").stat().st_size
+    return clock, summary, size
+
+
+def with_law_steps(setup, law_steps: int):
+    """``setup`` shortened (or lengthened) to ``law_steps`` law steps."""
+    ticks = law_steps * setup.rates.law_every_ticks
     flown = dataclasses.replace(setup.flown, simulation=dataclasses.replace(setup.flown.simulation, duration_s=ticks / setup.rates.tick_hz))
     return dataclasses.replace(setup, flown=flown, rates=dataclasses.replace(setup.rates, duration_ticks=ticks))
+
+
+def compare_recording(setup, repeats: int, after_first_plain=None):
+    """Plain and recorded runs of ``setup``, alternating in this process, after one short
+    untimed run of each (first calls, lazy imports): the best Clock of each, the recording's
+    size, the summary. ``after_first_plain()`` is called once the first plain run is over,
+    before anything has been recorded (to read the plain run's peak memory)."""
+    warm = with_law_steps(setup, 2)
+    timed_fly(warm, record=False)
+    plain, recorded, size, summary = [], [], 0, None
+    for k in range(repeats):
+        clock, summary, _ = timed_fly(setup, record=False)
+        plain.append(clock)
+        if k == 0:
+            if after_first_plain is not None:
+                after_first_plain()
+            timed_fly(warm, record=True)
+        clock, _, size = timed_fly(setup, record=True)
+        recorded.append(clock)
+    return best(plain), best(recorded), size, summary
+
+
+# --- unicycle ---------------------------------------------------------------------------
+
+
+def unicycle_child(n: int, duration_s: float, repeats: int, seed: int = 1) -> dict:
+    """One fleet size, measured in this (fresh) process; what :func:`bench_unicycle` prints of it."""
+    from harness.config.schema import ConfigError
+    from harness.flight import fly  # noqa: F401 - imported before the memory at start is read
+
+    start_rss_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+    try:
+        setup = bench_setup(n, None, duration_s, seed, mode="unicycle")
+    except (ConfigError, ValueError) as exc:  # a fleet this size is refused
+        message = exc.render() if isinstance(exc, ConfigError) else str(exc)
+        return {"n": n, "refused": " ".join(message.split())}
+    rss_mib = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # noqa: E731 - Linux: KiB
+    plain_peak = []
+    plain, recorded, size, summary = compare_recording(setup, repeats, after_first_plain=lambda: plain_peak.append(rss_mib()))
+    result = {
+        "n": n,
+        "duration_s": setup.flown.simulation.duration_s,
+        "law_steps": setup.rates.duration_ticks // setup.rates.law_every_ticks,
+        "agent_law_steps": agent_law_steps(setup, summary),
+        "plain_cpu_s": plain.cpu_s, "plain_wall_s": plain.wall_s,
+        "recorded_cpu_s": recorded.cpu_s, "recorded_wall_s": recorded.wall_s,
+        "recording_bytes": size,
+        "start_rss_mib": start_rss_kib / 1024.0,
+        "peak_rss_mib": plain_peak[0],
+        "recorded_peak_rss_mib": rss_mib(),
+        "stages": None,
+    }
+    try:
+        from harness.sim.profile import stage_times
+    except ImportError:
+        return result
+    result["stages"] = stage_times(setup, result["law_steps"])
+    return result
+
+
+def _in_fresh_process(n: int, duration_s: float, repeats: int) -> dict:
+    code = f"import json; from harness.bench import unicycle_child; print(json.dumps(unicycle_child({n}, {duration_s!r}, {repeats})))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if done.returncode != 0:
+        lines = done.stderr.strip().splitlines()
+        return {"n": n, "refused": f"the measuring process failed (status {done.returncode}): {lines[-1] if lines else 'no message'}"}
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def scaling_exponent(results) -> tuple[float, list[int]] | None:
+    """Least squares slope of log(CPU s per law step) against log N over the sizes >= SCALING_MIN_N."""
+    used = [r for r in results if "refused" not in r and r["n"] >= SCALING_MIN_N]
+    if len({r["n"] for r in used}) < 2:
+        return None
+    x = np.log([r["n"] for r in used])
+    y = np.log([r["plain_cpu_s"] / r["law_steps"] for r in used])
+    return float(np.polyfit(x, y, 1)[0]), [r["n"] for r in used]
+
+
+def bench_unicycle(sizes=None, duration_s: float | None = None, repeats: int = 3, out=print):
+    """Unicycle throughput per fleet size, each size in a fresh process (its peak memory its own)."""
+    sizes = tuple(sizes or UNICYCLE_SIZES)
+    out(f"unicycle benchmark: random airspace at the paper's density, best of {repeats}, each size in a fresh process; "
+        "CPU time of the run (loop, monitors, summary) with wall in brackets; recorded at the default rate, alternating with plain runs")
+    out("  agent-law-steps: law commands computed for agents still flying; peak MiB: the measuring process's own ru_maxrss "
+        "after its plain runs, before any recording (interpreter and libraries included: 'at start' is after the imports, before the scenario)")
+    results = [_in_fresh_process(n, duration_s or UNICYCLE_DURATION_S.get(n, 5.0), repeats) for n in sizes]
+    headers = ("agents", "sim s", "law steps", "plain CPU s (wall)", "agent-law-steps/s", "recorded CPU s (wall)", "rec/plain",
+               "peak MiB", "at start", "recorded peak", "target")
+    rows = []
+    for r in results:
+        if "refused" in r:
+            rows.append((str(r["n"]), "-", "-", "refused", "-", "-", "-", "-", "-", "-", r["refused"][:100]))
+            continue
+        rate = r["agent_law_steps"] / r["plain_cpu_s"]
+        targets = []
+        if r["n"] in UNICYCLE_TARGETS:
+            goal = UNICYCLE_TARGETS[r["n"]]
+            targets.append(f">= {goal:.0e}/s {verdict(rate >= goal)}")
+        if r["n"] in PEAK_MEMORY_TARGET_MIB:
+            goal = PEAK_MEMORY_TARGET_MIB[r["n"]]
+            targets.append(f"<= {goal:g} MiB {verdict(r['peak_rss_mib'] <= goal)}")
+        rows.append((
+            str(r["n"]), f"{r['duration_s']:g}", str(r["law_steps"]), f"{r['plain_cpu_s']:.3f} ({r['plain_wall_s']:.3f})", f"{rate:.3g}",
+            f"{r['recorded_cpu_s']:.3f} ({r['recorded_wall_s']:.3f})", f"{r['recorded_cpu_s'] / r['plain_cpu_s']:.2f}",
+            f"{r['peak_rss_mib']:.0f}", f"{r['start_rss_mib']:.0f}", f"{r['recorded_peak_rss_mib']:.0f}", "; ".join(targets) or "-",
+        ))
+    from harness.output.tables import text_table
+
+    for line in text_table(headers, rows):
+        out("  " + line)
+    out("  (the 2-agent target is 1e5 law steps per second: 2e5 agent-law-steps)")
+    fit = scaling_exponent(results)
+    if fit is None:
+        out(f"scaling exponent: not fitted (needs two sizes >= {SCALING_MIN_N})")
+    else:
+        out(f"scaling exponent: CPU s per law step ~ N^{fit[0]:.2f} (least squares over N = {', '.join(map(str, fit[1]))}; 1 is linear)")
+    for r in results:
+        if "refused" in r:
+            continue
+        if r["stages"] is None:
+            out(f"per-stage split ({r['n']} agents): not available")
+            continue
+        total = sum(r["stages"].values()) or 1.0
+        out(f"per-stage split ({r['n']} agents, {r['law_steps']} law steps): CPU us per law step, share")
+        for stage, seconds in r["stages"].items():
+            out(f"  {stage:<20} {seconds / r['law_steps'] * 1e6:10.2f}  {seconds / total * 100:5.1f} %")
+    return results
+
+
+# --- recording --------------------------------------------------------------------------
+
+
+def bench_record(sizes=None, aircraft: str = "aerosonde", duration_s: float | None = None, repeats: int = 2, out=print):
+    """Recording cost at the default rate: added CPU time (recorded / plain, alternating in this
+    process) and file size per agent-minute, for unicycle fleets and 6-DOF aircraft."""
+    from harness.flight import record_every_ticks
+
+    cases = RECORD_CASES if sizes is None else tuple((mode, n, 30.0) for n in sizes for mode in ("unicycle", "6dof"))
+    out(f"recording benchmark: best of {repeats}, recorded and plain runs alternating in this process; CPU time (wall in brackets); "
+        f"targets: <= {RECORD_OVERHEAD_TARGET * 100:g} % CPU, <= {RECORD_SIZE_TARGET_MIB:g} MiB per agent-minute")
+    results = []
+    for mode, n, default_s in cases:
+        setup = bench_setup(n, aircraft if mode == "6dof" else None, duration_s or default_s, mode=mode)
+        every = record_every_ticks(setup, None)
+        plain, recorded, size, _ = compare_recording(setup, repeats)
+        minutes = n * setup.flown.simulation.duration_s / 60.0
+        per_minute = size / minutes / 2**20
+        overhead = recorded.cpu_s / plain.cpu_s - 1.0
+        what = f"{n} x {aircraft}" if mode == "6dof" else f"{n} x unicycle"
+        out(f"  {what}, {setup.flown.simulation.duration_s:g} s, recorded at {setup.rates.tick_hz / every:g} Hz (the default)")
+        out(f"    plain     {plain.cpu_s:8.3f} s CPU ({plain.wall_s:.3f} s wall)")
+        out(f"    recorded  {recorded.cpu_s:8.3f} s CPU ({recorded.wall_s:.3f} s wall)   {overhead * 100:+.1f} % CPU  "
+            f"(target <= {RECORD_OVERHEAD_TARGET * 100:g} %: {verdict(overhead <= RECORD_OVERHEAD_TARGET)})")
+        out(f"    size      {size / 2**20:8.2f} MiB = {per_minute:.3f} MiB per agent-minute  "
+            f"(target <= {RECORD_SIZE_TARGET_MIB:g}: {verdict(per_minute <= RECORD_SIZE_TARGET_MIB)})")
+        results.append((mode, n, plain.cpu_s, recorded.cpu_s, per_minute))
+    return results
+
+
+# --- 6-DOF ------------------------------------------------------------------------------
 
 
 def bare_seconds(setup) -> Clock:
     """The same FDMs stepped on the harness's schedule (aircraft-major blocks of one
     law step), with nothing else: no autopilot, reads, writes, law or metrics."""
+    from harness.sim.worlds import SixDofWorld
+
     world = SixDofWorld(setup, autopilot=False)
     block = setup.rates.law_every_ticks
     with Clock() as clock:
@@ -63,6 +296,8 @@ def bare_seconds(setup) -> Clock:
 def world_seconds(setup, io: bool) -> Clock:
     """The harness's 6-DOF world alone under a constant command: the FDMs with their
     autopilot systems, and with ``io`` the law step's command and state read as well."""
+    from harness.sim.worlds import SixDofWorld
+
     world = SixDofWorld(setup)
     block = setup.rates.law_every_ticks
     u, v = np.zeros(setup.agents.n), setup.agents.v_max_mps
@@ -77,6 +312,8 @@ def world_seconds(setup, io: bool) -> Clock:
 
 
 def harness_seconds(setup) -> Clock:
+    from harness.sim.loop import simulate
+
     with Clock() as clock:
         result = simulate(setup, "6dof")
     if result.failure is not None:
@@ -84,60 +321,54 @@ def harness_seconds(setup) -> Clock:
     return clock
 
 
-def bench_6dof(sizes=None, aircraft: str = "aerosonde", duration_s: float = 30.0, repeats: int = 3, out=print):
+def bench_6dof(sizes=None, aircraft=None, duration_s: float = 30.0, repeats: int = 3, out=print):
     """Bare stepping against the full harness, with the cost between them split in
     three: the autopilot systems (inside JSBSim), the law step's command and state
     read, and the rest (law, sensing, metrics: Python). Shares are of bare CPU time."""
     sizes = sizes or (1, 10, 50)
-    out(f"6-DOF benchmark: {aircraft}, {duration_s:g} s simulated per run, FDM 120 Hz, law 20 Hz, best of {repeats}; CPU time (wall in brackets)")
-    out(f"{'aircraft':>8}  {'bare s':>14}  {'harness s':>14}  {'ratio':>5}  {'bare us/ac-tick':>15}  "
-        f"{'autopilot':>9}  {'state I/O':>9}  {'law+metrics':>11}  (shares of bare)")
-    for n in sizes:
-        setup = bench_setup(n, aircraft, duration_s)
-        times = {"bare": [], "autopilot": [], "io": [], "harness": []}
-        for _ in range(repeats):
-            times["bare"].append(bare_seconds(setup))
-            times["autopilot"].append(world_seconds(setup, io=False))
-            times["io"].append(world_seconds(setup, io=True))
-            times["harness"].append(harness_seconds(setup))
-        best = {k: min(v, key=lambda c: c.cpu_s) for k, v in times.items()}
-        b, ap, io, h = (best[k].cpu_s for k in ("bare", "autopilot", "io", "harness"))
-        out(
-            f"{n:>8}  {b:>6.3f} ({best['bare'].wall_s:5.3f})  {h:>6.3f} ({best['harness'].wall_s:5.3f})  {h / b:>5.2f}  "
-            f"{b / setup.rates.duration_ticks / n * 1e6:>15.2f}  {(ap - b) / b:>+9.2f}  {(io - ap) / b:>+9.2f}  {(h - io) / b:>+11.2f}"
-        )
+    fleet = (aircraft,) if aircraft else AIRCRAFT
+    out(f"6-DOF benchmark: {', '.join(fleet)}; {duration_s:g} s simulated per run, FDM 120 Hz, law 20 Hz, best of {repeats}, "
+        "the four runs alternating; CPU time (wall in brackets)")
+    out("  world: the FDMs with their autopilots and the state I/O, no law (the floor of a loop through JSBSim's Python bindings)")
+    ratios = {}
+    for kind in fleet:
+        out(f"{kind}:")
+        out(f"{'aircraft':>8}  {'bare s':>14}  {'harness s':>14}  {'ratio':>5}  {'world':>5}  {'bare us/ac-tick':>15}  "
+            f"{'autopilot':>9}  {'state I/O':>9}  {'law+metrics':>11}  (shares of bare)  target")
+        harness_seconds(bench_setup(2, kind, 0.5))  # untimed: first calls and lazy imports
+        for n in sizes:
+            setup = bench_setup(n, kind, duration_s)
+            times = {"bare": [], "autopilot": [], "io": [], "harness": []}
+            for _ in range(repeats):
+                times["bare"].append(bare_seconds(setup))
+                times["autopilot"].append(world_seconds(setup, io=False))
+                times["io"].append(world_seconds(setup, io=True))
+                times["harness"].append(harness_seconds(setup))
+            fastest = {k: best(v) for k, v in times.items()}
+            b, ap, io, h = (fastest[k].cpu_s for k in ("bare", "autopilot", "io", "harness"))
+            ratios[(kind, n)] = h / b
+            target = (f"<= {SIXDOF_TARGETS[n]} {verdict(h / b <= SIXDOF_TARGETS[n])} (floor {SIXDOF_FLOOR[n]}, world here {io / b:.2f})"
+                      if n in SIXDOF_TARGETS else "-")
+            out(
+                f"{n:>8}  {b:>6.3f} ({fastest['bare'].wall_s:5.3f})  {h:>6.3f} ({fastest['harness'].wall_s:5.3f})  {h / b:>5.2f}  {io / b:>5.2f}  "
+                f"{b / setup.rates.duration_ticks / n * 1e6:>15.2f}  {(ap - b) / b:>+9.2f}  {(io - ap) / b:>+9.2f}  {(h - io) / b:>+11.2f}"
+                f"  {'':16}  {target}"
+            )
+    return ratios
 
 
-def bench_record(sizes=None, aircraft: str = "aerosonde", duration_s: float = 300.0, repeats: int = 2, out=print):
-    """Recording cost at the default rate: added CPU time and file size per aircraft-minute."""
-    from harness.recording.recording import Recording
-    from harness.recording.world import WorldRecorder
+# --- sweep ------------------------------------------------------------------------------
 
-    results = []
-    for n in sizes or (10,):
-        setup = bench_setup(n, aircraft, duration_s)
-        plain, recorded, size = [], [], 0
-        for _ in range(repeats):
-            plain.append(harness_seconds(setup))
-            with tempfile.TemporaryDirectory() as tmp, Clock() as clock:
-                recording = Recording(Path(tmp), setup, setup.rates.law_every_ticks)
-                simulate(setup, "6dof", recorder=WorldRecorder(recording, setup))
-                recording.close()
-                size = (Path(tmp) / "recording.rrd").stat().st_size
-            recorded.append(clock)
-        p, r = min(plain, key=lambda c: c.cpu_s), min(recorded, key=lambda c: c.cpu_s)
-        per_minute = size / (n * setup.flown.simulation.duration_s / 60.0) / 2**20
-        out(f"recording benchmark: {n} x {aircraft}, {setup.flown.simulation.duration_s:g} s, recorded at the law rate ({setup.rates.law_hz} Hz), best of {repeats}")
-        out(f"  run without recording {p.cpu_s:8.2f} s CPU ({p.wall_s:.2f} s wall)")
-        out(f"  run with recording    {r.cpu_s:8.2f} s CPU ({r.wall_s:.2f} s wall)   (+{(r.cpu_s / p.cpu_s - 1) * 100:.1f} % CPU; target <= 10 %)")
-        out(f"  recording size        {size / 2**20:8.2f} MiB = {per_minute:.3f} MiB per aircraft-minute (target <= 1)")
-        results.append((p.cpu_s, r.cpu_s, per_minute))
-    return results
+
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def bench_sweep(runs: int = 24, workers: int = 2, base: Path = ROOT / "scenarios" / "paper_five_crossing.toml", out=print):
-    """Parallel efficiency of a campaign of 6-DOF runs: the same runs on 1 and on ``workers`` processes (wall time:
-    the point is the parallel speed-up)."""
+    """Parallel efficiency of a campaign of 6-DOF runs: the same runs on 1 and on ``workers``
+    processes. The speed-up is of wall time (the point of workers); CPU time, of this process
+    and of its finished worker processes, is printed beside it to show what the work cost."""
     from harness.campaigns.executors import LocalExecutor
     from harness.campaigns.runner import run_campaign
     from harness.campaigns.sweep import Campaign, digest
@@ -148,14 +379,21 @@ def bench_sweep(runs: int = 24, workers: int = 2, base: Path = ROOT / "scenarios
         name="bench", description="", base=path, base_text=str(path), base_table=read_table(path, "scenario"), mode="6dof", seed=1,
         seeds=runs, fixed=(), keys=(), design="single", columns=(), n_points=1, base_digest=digest(path.read_bytes()),
     )
-    out(f"sweep benchmark: {runs} x {path.stem} in 6-DOF, on 1 and on {workers} local processes")
+    out(f"sweep benchmark: {runs} x {path.stem} in 6-DOF, on 1 and on {workers} local processes; "
+        "the speed-up is of wall time, CPU time (this process + its workers) beside it")
     times, results = {}, {}
     for n in (1, workers):
+        children = _children_cpu_s()
         with tempfile.TemporaryDirectory() as tmp, Clock() as clock:
             rows, _ = run_campaign(campaign, Path(tmp), LocalExecutor(n), with_linear=False)  # the runs' speed-up alone
+        cpu = clock.cpu_s + _children_cpu_s() - children
         times[n] = clock.wall_s
         results[n] = [(r["min_margin_m"], r["intrusions"]) for r in rows]
-        out(f"  {n} worker(s): {times[n]:8.2f} s wall")
+        out(f"  {n} worker(s): {times[n]:8.2f} s wall, {cpu:8.2f} s CPU")
     speedup = times[1] / times[workers]
-    out(f"  speed-up {speedup:.2f} on {workers} workers (target >= 1.8); results identical: {results[1] == results[workers]}")
+    same = results[1] == results[workers]
+    out(f"  speed-up {speedup:.2f} on {workers} workers (target >= {SWEEP_SPEEDUP_TARGET}: {verdict(speedup >= SWEEP_SPEEDUP_TARGET)}; "
+        f"wall time, so other load on the machine lowers it); results identical: {same}")
+    if not math.isfinite(speedup):
+        raise RuntimeError("sweep benchmark: a campaign took no measurable time")
     return speedup

@@ -250,12 +250,10 @@ def _viewer_cause(stderr: str) -> str:
 
 
 def cmd_bench(args) -> int:
-    from harness.bench import bench_6dof, bench_record, bench_sweep
-
     problems = []
     if args.sizes is not None and any(n < 1 for n in args.sizes):
         problems.append(Problem("--sizes", args.sizes, "fleet sizes >= 1"))
-    if args.repeats < 1:
+    if args.repeats is not None and args.repeats < 1:
         problems.append(Problem("--repeats", args.repeats, "a number of repeats >= 1"))
     if args.duration is not None and not 0 < args.duration <= 3600:
         problems.append(Problem("--duration", args.duration, "simulated seconds > 0 and <= 3600"))
@@ -263,13 +261,19 @@ def cmd_bench(args) -> int:
         problems.append(Problem("--runs/--workers", [args.runs, args.workers], "integers >= 1"))
     if problems:
         raise ConfigError("harness bench", problems)
-    duration = {} if args.duration is None else {"duration_s": args.duration}  # else each benchmark's own
-    if args.what == "record":
-        bench_record(sizes=args.sizes, aircraft=args.aircraft, repeats=args.repeats, **duration)
+    from harness import bench
+
+    # each benchmark's own defaults where not given
+    given = {"sizes": args.sizes, "duration_s": args.duration, "repeats": args.repeats}
+    given = {k: v for k, v in given.items() if v is not None}
+    if args.what == "unicycle":
+        bench.bench_unicycle(**given)
+    elif args.what == "record":
+        bench.bench_record(aircraft=args.aircraft or "aerosonde", **given)
     elif args.what == "sweep":
-        bench_sweep(runs=args.runs, workers=args.workers)
+        bench.bench_sweep(runs=args.runs, workers=args.workers)
     else:
-        bench_6dof(sizes=args.sizes, aircraft=args.aircraft, repeats=args.repeats, **duration)
+        bench.bench_6dof(aircraft=args.aircraft, **given)
     return EXIT_OK
 
 
@@ -355,17 +359,22 @@ def make_parser() -> argparse.ArgumentParser:
     snap.add_argument("--size", default="1600x900", help="window size (default 1600x900)")
     snap.set_defaults(func=cmd_snapshot)
 
-    bench = sub.add_parser("bench", help="performance benchmarks (CPU and wall time, as ratios in one process)")
+    bench = sub.add_parser("bench", help="performance benchmarks (CPU time beside wall time; ratios of CPU times in one process)")
     bench.add_argument(
-        "what", choices=("6dof", "record", "sweep"),
-        help="6dof: bare JSBSim stepping against the full harness; record: the cost of recording; sweep: parallel speed-up of a 6-DOF campaign",
+        "what", choices=("unicycle", "record", "6dof", "sweep"),
+        help="unicycle: throughput, scaling, memory and per-stage split of unicycle fleets; record: the cost and size of recording; "
+        "6dof: bare JSBSim stepping against the full harness; sweep: parallel speed-up of a 6-DOF campaign",
     )
     bench.add_argument("--runs", type=int, default=24, help="sweep: runs in the campaign (default 24: enough that starting the workers does not dominate)")
     bench.add_argument("--workers", type=int, default=2, help="sweep: processes to compare against one (default 2)")
-    bench.add_argument("--sizes", type=int, nargs="+", default=None, metavar="N", help="fleet sizes (default: 6dof 1 10 50; record 10)")
-    bench.add_argument("--aircraft", default="aerosonde", help="aircraft profile (default aerosonde)")
-    bench.add_argument("--duration", type=float, metavar="S", help="simulated seconds per run (default 30; record: 300)")
-    bench.add_argument("--repeats", type=int, default=3, help="best of this many runs (default 3)")
+    bench.add_argument(
+        "--sizes", type=int, nargs="+", default=None, metavar="N",
+        help="fleet sizes (default: unicycle 2 10 100 1000 5000; 6dof 1 10 50; record: unicycle 100 and 1000, 6-DOF 10; "
+        "given, record flies each size in both)",
+    )
+    bench.add_argument("--aircraft", default=None, help="aircraft profile (default: 6dof both shipped, aerosonde and c172p; record aerosonde)")
+    bench.add_argument("--duration", type=float, metavar="S", help="simulated seconds per run (default: unicycle 200 s at 2 agents down to 2 s at 5000; 6dof 30; record 20-120)")
+    bench.add_argument("--repeats", type=int, default=None, help="best of this many runs (default: 3; record 2)")
     bench.set_defaults(func=cmd_bench)
 
     gains = sub.add_parser("gains", help="linearize an aircraft, check (or design) its inner-loop gains, write a report")

@@ -280,13 +280,16 @@ class Scenario:
 
 def touching_starts(agents):
     """(a, b, centre distance) of agents whose start discs overlap (a < b)."""
-    from scipy.spatial import cKDTree
-
     start = np.array([a.start_m for a in agents], dtype=float)
     radius = np.array([a.radius_m for a in agents], dtype=float)
     if len(agents) < 2:
         return []
-    pairs = cKDTree(start).query_pairs(2.0 * float(radius.max()), output_type="ndarray")
+    if len(agents) <= 64:  # every pair of a small fleet, without importing scipy (a quarter of a second)
+        pairs = np.transpose(np.triu_indices(len(agents), 1))
+    else:
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(start).query_pairs(2.0 * float(radius.max()), output_type="ndarray")
     out = []
     for a, b in sorted(map(tuple, pairs)):
         gap = float(np.hypot(*(start[b] - start[a])))
