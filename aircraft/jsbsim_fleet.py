@@ -26,7 +26,6 @@ import numpy as np
 
 from aircraft import jsbsim_autopilot
 from aircraft.geodesy import FT_M, LocalFrame, geodetic_above, north_convergence_rad
-from controllers.autopilot import heading_rate
 
 
 @functools.cache
@@ -42,30 +41,39 @@ KT_MPS = 1852.0 / 3600.0
 
 # The state read at every law step, by column name: READ[name] is its property.
 # Checked once at start: a typo'd name would otherwise read 0.0 or create a new property.
+# Grouped so that :meth:`JSBSimFleet._state` converts each group with one numpy call:
+# the lengths in feet, then the angles whose sines and cosines it takes.
 READ = {
     "ecef_x_ft": "position/ecef-x-ft",
     "ecef_y_ft": "position/ecef-y-ft",
     "ecef_z_ft": "position/ecef-z-ft",
-    "lat_geod_rad": "position/lat-geod-rad",
-    "lon_gc_rad": "position/long-gc-rad",
     "h_sl_ft": "position/h-sl-ft",
     "h_agl_ft": "position/h-agl-ft",
-    "course_rad": "flight-path/psi-gt-rad",  # ground track, clockwise from true north
+    "vt_fps": "velocities/vt-fps",
+    "lat_geod_rad": "position/lat-geod-rad",
+    "lon_gc_rad": "position/long-gc-rad",
     "bank_rad": "attitude/phi-rad",
     "pitch_rad": "attitude/theta-rad",
+    "course_rad": "flight-path/psi-gt-rad",  # ground track, clockwise from true north
     "yaw_rad": "attitude/psi-rad",  # true heading of the nose, clockwise from north
-    "vt_fps": "velocities/vt-fps",
     "p_rad_s": "velocities/p-rad_sec",
     "q_rad_s": "velocities/q-rad_sec",
     "r_rad_s": "velocities/r-rad_sec",
     "load_factor": "accelerations/Nz",
 }
+FEET = slice(0, 6)  # columns of READ in feet (or feet per second)
+SINES = slice(6, 9)  # latitude, longitude, bank
+COSINES = slice(6, 10)  # and pitch
+HEADINGS = slice(10, 12)  # course, yaw
 # read as well when the autopilot system is loaded (see aircraft.jsbsim_autopilot)
 AUTOPILOT_READ = {
     "bank_limited_steps": jsbsim_autopilot.LIMITED_STEPS,
     "bank_over_limit_frames": jsbsim_autopilot.BANK_OVER_FRAMES,
     "bank_peak_rad": jsbsim_autopilot.BANK_PEAK,
 }
+COLUMN = {name: k for k, name in enumerate((*READ, *AUTOPILOT_READ))}  # a state column's index in ``raw``
+assert tuple(READ)[FEET][-1] == "vt_fps" and tuple(READ)[COSINES] == ("lat_geod_rad", "lon_gc_rad", "bank_rad", "pitch_rad")
+assert tuple(READ)[HEADINGS] == ("course_rad", "yaw_rad")
 # the controls the trim sets (and the autopilot then drives) and the trim pitch, read after the trim
 TRIM = ("fcs/throttle-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm", "fcs/elevator-cmd-norm", "attitude/theta-rad")
 
@@ -267,7 +275,6 @@ class JSBSimFleet:
         trims = np.array(trims)
         self.trim = Trim(*(trims[:, c].copy() for c in range(trims.shape[1])))
         self._managers = [f.get_property_manager() for f in self.fdms]
-        self._names = tuple(READ) + (tuple(AUTOPILOT_READ) if autopilot else ())
         self._columns = tuple(READ.values()) + (tuple(AUTOPILOT_READ.values()) if autopilot else ())
         # bound methods, per aircraft: a comprehension reads the whole fleet
         self._getters_of = [tuple(pm.get_node(p).get_double_value for p in self._columns) for pm in self._managers]
@@ -317,31 +324,46 @@ class JSBSimFleet:
         return self._state(np.array(raw).reshape(len(self.fdms), len(self._columns)))
 
     def _state(self, raw):
+        """The SI state from the raw columns, in few numpy calls (each costs a microsecond or more
+        on a fleet's small arrays, several when JSBSim has just run): the same operations, element
+        by element, as :func:`aircraft.geodesy.north_convergence_rad` and
+        :func:`controllers.autopilot.heading_rate`, so the numbers are theirs bit for bit."""
         self.raw = raw
-        c = dict(zip(self._names, raw.T))  # column views, by name
-        ecef = np.column_stack((c["ecef_x_ft"], c["ecef_y_ft"], c["ecef_z_ft"])) * FT_M
-        enu = self.frame.ecef_to_enu(ecef)
-        convergence = north_convergence_rad(self.frame, c["lat_geod_rad"], c["lon_gc_rad"])
-        course_frame = c["course_rad"] + convergence  # psi of the ground track, in the frame
-        bank, pitch = c["bank_rad"], c["pitch_rad"]
-        q, r = c["q_rad_s"], c["r_rad_s"]
+        n = len(raw)
+        si = raw[:, FEET] * FT_M  # ecef x, y, z; h-sl, h-agl; vt
+        enu = self.frame.ecef_to_enu(si[:, :3])
+        sin = np.sin(raw[:, SINES])  # latitude, longitude, bank
+        cos = np.cos(raw[:, COSINES])  # latitude, longitude, bank, pitch
+        north_ecef = np.empty((n, 3))  # the local north in ECEF: (-sin lat cos lon, -sin lat sin lon, cos lat)
+        north_ecef[:, 0] = cos[:, 1]
+        north_ecef[:, 1] = sin[:, 1]
+        north_ecef[:, :2] *= -sin[:, :1]
+        north_ecef[:, 2] = cos[:, 0]
+        north_enu = north_ecef @ self.frame.rotation.T
+        convergence = np.arctan2(north_enu[:, 0], north_enu[:, 1])
+        # course and nose, psi in the frame -> the paper's angles, counter-clockwise from east
+        headings = np.pi / 2 - (raw[:, HEADINGS] + convergence[:, None])
+        c = COLUMN
+        p, q, r = raw[:, c["p_rad_s"]], raw[:, c["q_rad_s"]], raw[:, c["r_rad_s"]]
+        # the autopilot's two counters, adjacent columns: one conversion
+        counters = raw[:, c["bank_limited_steps"] : c["bank_over_limit_frames"] + 1].astype(np.int64) if self.autopilot else None
         return FleetState(
             position_enu_m=enu,
-            altitude_m=c["h_sl_ft"] * FT_M,
-            agl_m=c["h_agl_ft"] * FT_M,
-            theta_rad=np.pi / 2 - course_frame,  # the paper's heading: direction of motion, CCW from east
-            yaw_rad=np.pi / 2 - (c["yaw_rad"] + convergence),  # where the nose points, CCW from east
-            airspeed_mps=c["vt_fps"] * FT_M,
-            bank_rad=bank,
-            pitch_rad=pitch,
-            p_rad_s=c["p_rad_s"],
+            altitude_m=si[:, 3],
+            agl_m=si[:, 4],
+            theta_rad=headings[:, 0],  # the paper's heading: direction of motion
+            yaw_rad=headings[:, 1],  # where the nose points
+            airspeed_mps=si[:, 5],
+            bank_rad=raw[:, c["bank_rad"]],
+            pitch_rad=raw[:, c["pitch_rad"]],
+            p_rad_s=p,
             q_rad_s=q,
             r_rad_s=r,
-            turn_rate_rad_s=-heading_rate(q, r, bank, pitch),  # paper frame: u = -psi'
-            load_factor=c["load_factor"],
-            bank_limited_steps=c["bank_limited_steps"].astype(np.int64) if self.autopilot else None,
-            bank_over_limit_frames=c["bank_over_limit_frames"].astype(np.int64) if self.autopilot else None,
-            bank_peak_rad=c["bank_peak_rad"] if self.autopilot else None,
+            turn_rate_rad_s=-((q * sin[:, 2] + r * cos[:, 2]) / cos[:, 3]),  # paper frame: u = -psi' (heading_rate)
+            load_factor=raw[:, c["load_factor"]],
+            bank_limited_steps=counters[:, 0] if self.autopilot else None,
+            bank_over_limit_frames=counters[:, 1] if self.autopilot else None,
+            bank_peak_rad=raw[:, c["bank_peak_rad"]] if self.autopilot else None,
         )
 
     def engage_autopilot(self, gains, altitude_ref_m, frames_per_step: int):

@@ -19,8 +19,10 @@ class InnerLoopMonitor:
         self.altitude_ref_m = altitude_ref_m
         self.bank_limit_rad = bank_limit_rad
         self.samples = np.zeros(n, dtype=np.int64)
-        self.sq = {k: np.zeros(n) for k in ERRORS}
-        self.max = {k: np.zeros(n) for k in ERRORS}
+        # one row per error of ERRORS: updated with one numpy call each, whatever their number
+        self.sq = np.zeros((len(ERRORS), n))
+        self.max = np.zeros((len(ERRORS), n))
+        self._errors = np.empty((len(ERRORS), n))
         self.bank_limited_ticks = np.zeros(n, dtype=np.int64)
         self.ticks = np.zeros(n, dtype=np.int64)
         self.max_load_factor = np.full(n, -np.inf)
@@ -31,16 +33,14 @@ class InnerLoopMonitor:
     def observe_interval(self, interval):
         """The achieved state at a law step against the command held since the last one."""
         obs, active = interval.obs, interval.active
-        errors = {
-            "turn": obs.turn_rate_rad_s - interval.u_cmd_rad_s,
-            "realisable_turn": obs.turn_rate_rad_s - interval.u_applied_rad_s,
-            "speed": obs.speed_mps - interval.v_cmd_mps,
-            "altitude": obs.altitude_m - self.altitude_ref_m,
-        }
-        for key, e in errors.items():
-            e = np.where(active, e, 0.0)
-            self.sq[key] += e * e
-            self.max[key] = np.maximum(self.max[key], np.abs(e))
+        errors = self._errors  # rows in the order of ERRORS
+        np.subtract(obs.turn_rate_rad_s, interval.u_cmd_rad_s, out=errors[0])
+        np.subtract(obs.turn_rate_rad_s, interval.u_applied_rad_s, out=errors[1])
+        np.subtract(obs.speed_mps, interval.v_cmd_mps, out=errors[2])
+        np.subtract(obs.altitude_m, self.altitude_ref_m, out=errors[3])
+        e = np.where(active, errors, 0.0)
+        self.sq += e * e
+        np.maximum(self.max, np.abs(e), out=self.max)
         self.samples += active
         self.bank_limited_ticks += np.where(active, interval.limited_ticks, 0)
         self.ticks += np.where(active, interval.ticks, 0)
@@ -48,6 +48,8 @@ class InnerLoopMonitor:
         peak = interval.bank_peak_rad
         self.max_bank_rad = np.where(active, np.maximum(self.max_bank_rad, peak), self.max_bank_rad)
         over = np.where(active, interval.bank_over_limit_frames, 0)
+        if not self._open and not over.any():  # the common case: no exceedance open or starting
+            return
         end, start = obs.tick, obs.tick - interval.ticks
         for k in np.flatnonzero(over > 0):
             episode = self._open.setdefault(int(k), [start, end, 0, 0.0])
@@ -66,22 +68,23 @@ class InnerLoopMonitor:
 
     def records(self) -> list[InnerLoopRecord]:
         n = np.maximum(self.samples, 1)
-        rms = {k: np.sqrt(v / n) for k, v in self.sq.items()}
+        rms = dict(zip(ERRORS, np.sqrt(self.sq / n)))
+        largest = dict(zip(ERRORS, self.max))
         out = []
         for a in range(len(self.samples)):
             out.append(InnerLoopRecord(
                 turn_rate_error_rms_rad_s=float(rms["turn"][a]),
-                turn_rate_error_max_rad_s=float(self.max["turn"][a]),
+                turn_rate_error_max_rad_s=float(largest["turn"][a]),
                 realisable_turn_rate_error_rms_rad_s=float(rms["realisable_turn"][a]),
-                realisable_turn_rate_error_max_rad_s=float(self.max["realisable_turn"][a]),
+                realisable_turn_rate_error_max_rad_s=float(largest["realisable_turn"][a]),
                 speed_error_rms_mps=float(rms["speed"][a]),
-                speed_error_max_mps=float(self.max["speed"][a]),
+                speed_error_max_mps=float(largest["speed"][a]),
                 bank_limited_fraction=float(self.bank_limited_ticks[a] / max(self.ticks[a], 1)),
                 max_bank_rad=float(self.max_bank_rad[a]),
                 bank_limit_rad=float(self.bank_limit_rad[a]),
                 bank_limit_exceedances=tuple(self._episodes[a]),
                 altitude_deviation_rms_m=float(rms["altitude"][a]),
-                altitude_deviation_max_m=float(self.max["altitude"][a]),
+                altitude_deviation_max_m=float(largest["altitude"][a]),
                 max_load_factor=float(self.max_load_factor[a]) if np.isfinite(self.max_load_factor[a]) else None,
             ))
         return out
