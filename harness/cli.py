@@ -331,7 +331,7 @@ def make_parser() -> argparse.ArgumentParser:
     scenario_args(run)
     run.add_argument("--out", default="runs", help="output directory (default: runs)")
     run.add_argument("--no-record", action="store_true", help="do not write OUT/<name>/recording.rrd")
-    run.add_argument("--record-rate", type=int, metavar="HZ", help="recorded samples per second (default: the law rate, 20 Hz; the tick rate, 120 Hz, is full rate)")
+    run.add_argument("--record-rate", type=int, metavar="HZ", help="recorded samples per second (default: the law rate, 20 Hz, up to 64 agents, 5 Hz beyond; the tick rate, 120 Hz, is full rate)")
     run.add_argument(
         "--check-step", action="store_true",
         help="fly again at twice the tick, law and autopilot rates and report how far every headline figure moves (exit 1 beyond its tolerance)",

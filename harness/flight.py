@@ -12,7 +12,7 @@ aircraft's turn-rate envelope, and reports how far they diverge.
 """
 
 from harness.config.schema import ABSENT, ConfigError, Problem
-from harness.recording.recording import Recording
+from harness.recording.recording import Recording, is_fleet
 from harness.recording.world import WorldRecorder
 from harness.results.build import build_summary
 from harness.results.convergence import StepCheck, compare, refined
@@ -20,13 +20,21 @@ from harness.results.summary import Summary
 from harness.sim.loop import simulate
 from harness.sim.setup import MODES, RunSetup, prepare_run
 
-__all__ = ["MODES", "check_step", "fly", "prepare_run", "record_every_ticks", "run_scenario"]
+__all__ = ["FLEET_RECORD_HZ", "MODES", "check_step", "fly", "prepare_run", "record_every_ticks", "run_scenario"]
+
+# A large fleet's default record rate (Hz): see docs/recordings.md for its cost and size.
+FLEET_RECORD_HZ = 5
 
 
 def record_every_ticks(setup: RunSetup, rate_hz: int | None) -> int:
-    """Ticks between recorded samples; default the law rate (a sixth of the 120 Hz FDM rate)."""
+    """Ticks between recorded samples; default the law rate (a sixth of the 120 Hz FDM rate),
+    and for a fleet beyond the per-agent layout's size (64) about :data:`FLEET_RECORD_HZ`:
+    every ``law_hz // FLEET_RECORD_HZ``-th law step."""
     tick_hz, law_hz = setup.rates.tick_hz, setup.rates.law_hz
-    rate = law_hz if rate_hz is None else rate_hz
+    if rate_hz is None:
+        steps = max(1, law_hz // FLEET_RECORD_HZ) if is_fleet(setup.agents.n) else 1
+        return setup.rates.law_every_ticks * steps
+    rate = rate_hz
     fits = rate > 0 and tick_hz % rate == 0 and (rate % law_hz == 0 or law_hz % rate == 0)
     if not fits:
         raise ConfigError("--record-rate", [Problem(

@@ -303,7 +303,7 @@ def test_6dof_recording_at_full_rate_changes_no_result(tmp_path):
     assert plain == full
     t, _ = _column(tmp_path / "full" / "paper_head_on" / "recording.rrd", "/world/aircraft/west", "Transform3D:translation")
     arrival = next(a["arrival_time_s"] for a in full["agents"] if a["id"] == "west")
-    assert len(t) == round(arrival * 120)  # every FDM tick until the law step at which it arrived
+    assert len(t) == round(arrival * 120) + 1  # every FDM tick up to the law step at which it arrived, that one included
     np.testing.assert_allclose(np.diff(t), 1 / 120, atol=1e-9)  # nanosecond-rounded ticks
 
 
@@ -315,3 +315,129 @@ def test_limit_events_are_logged_only_for_aircraft_still_flying(tmp_path):
     for when, agent in limited:
         assert when <= s.agent(agent).arrival_time_s + 1e-9  # sim_time is rounded to the nanosecond
     assert t[-1] <= s.time.ended_s + 1e-9  # nothing after the last arrival: the run ended there
+
+
+# -- the layouts, read back ---------------------------------------------------
+
+
+def _property(path, name):
+    chunks = RrdReader(str(path)).stream().filter(content=f"/__properties/{name}").to_chunks()
+    batch = next(c for c in chunks if c.entity_path == f"/__properties/{name}").to_record_batch()
+    return {k: batch.column(k).to_pylist()[0][0] for k in batch.schema.names if k != "rerun.controls.RowId"}
+
+
+def _static(path, entity, component):
+    """The value of a static component."""
+    chunks = [c for c in RrdReader(str(path)).stream().filter(content=entity).to_chunks() if c.entity_path == entity and c.is_static]
+    batch = next(c.to_record_batch() for c in chunks if component in c.to_record_batch().schema.names)
+    return batch.column(component).to_pylist()[0]
+
+
+def _trail_overrides(path):
+    """{entity: (timeline, start ns, end ns)}: the default layout's visible time ranges per entity."""
+    reader = RrdReader(str(path))
+    (blueprint,) = reader.blueprints()
+    ranges = {}
+    for chunk in reader.stream(store=blueprint).to_chunks():
+        batch = chunk.to_record_batch()
+        if "/ViewContents/overrides/" in chunk.entity_path and "VisibleTimeRanges:ranges" in batch.schema.names:
+            entity = "/" + chunk.entity_path.split("/ViewContents/overrides/", 1)[1].removesuffix("/visualizers")
+            (r,) = batch.column("VisibleTimeRanges:ranges").to_pylist()[0]
+            ranges[entity] = (r["timeline"], r["range"]["start"], r["range"]["end"])
+    return ranges
+
+
+def test_small_fleet_trails_are_shown_over_a_time_range_and_the_rate_is_stated(tail_chase):
+    path, summary = tail_chase
+    assert _property(path, "recording") == {"rate_hz": 20.0, "every_ticks": 6, "layout": "per agent", "trail_s": 60.0}
+    # the trail: one segment per trail point (100 per trail length of 60 s: every 0.6 s), never rebuilt;
+    # the layout shows the last 60 s of them behind the cursor
+    assert _trail_overrides(path) == {f"/world/trails/{a}": ("sim_time", -60 * 10**9, 0) for a in ("rear", "front")}
+    t, strips = _column(path, "/world/trails/front", "LineStrips3D:strips")
+    assert len(t) == 300 * 20 // 12  # a trail point every 12th sample, the first starting no segment
+    np.testing.assert_allclose(np.diff(t), 0.6, atol=1e-9)  # sim_time's nanosecond rounding
+    segments = [np.array(row[0]) for row in strips]
+    for before, after in zip(segments, segments[1:]):
+        np.testing.assert_array_equal(before[1], after[0])  # a continuous line
+    # the whole path ends where the aircraft was last (float32 in the file: 1e-3 m at ~1 km)
+    _, pose = _column(path, "/world/aircraft/front", "Transform3D:translation")
+    (line,) = _static(path, "/world/paths/front", "LineStrips3D:strips")
+    np.testing.assert_allclose(line[-1], pose[-1][0], atol=1e-3)
+
+
+@pytest.fixture(scope="module")
+def large_fleet(tmp_path_factory):
+    """80 agents (beyond the per-agent layout's 64) in a random airspace for 20 s, turn-rate limited, with its time series."""
+    from harness.config.encounters import random_airspace
+    from harness.config.scenario import scenario_from_table
+    from harness.flight import fly
+    from harness.results.timeseries import MemorySink
+    from harness.sim.setup import prepare_run
+
+    raw = random_airspace(3, 80, arena_m=20.0 * 80**0.5 + 20.0, tick_rate_hz=120, duration_s=20.0)
+    raw["agent_defaults"]["turn_rate_limit_dps"] = 15.0  # bank-limited aircraft: limit onsets to log
+    setup = prepare_run(scenario_from_table(raw), "unicycle")
+    out = tmp_path_factory.mktemp("fleet")
+    sink = MemorySink(setup)
+    summary = fly(setup, record_dir=out, series=sink)
+    return out / "recording.rrd", summary, sink.frame(), setup
+
+
+def test_large_fleet_is_drawn_with_fleet_level_entities(large_fleet):
+    path, summary, frame, setup = large_fleet
+    entities = _entities(path)
+    assert {"/world/fleet", "/world/trails", "/world/paths", "/world/routes", "/world/routes/waypoints", "/events"} <= entities
+    assert {f"/plots/fleet/{name}" for name in ("min_margin", "flying", "avoiding", "intruded")} <= entities
+    assert not [e for e in entities if e.startswith(("/world/aircraft", "/world/zones", "/world/sensors", "/plots/speed", "/pairs"))]
+    # the large-fleet default: 5 Hz, every 4th law step; stated in the file
+    assert _property(path, "recording") == {"rate_hz": 5.0, "every_ticks": 24, "layout": "fleet", "trail_s": 4.0}
+    assert _trail_overrides(path) == {"/world/trails": ("sim_time", -4 * 10**9, 0)}
+    assert summary.time.ended_s == 20.0  # nobody arrives in 20 s: every sample holds the whole fleet
+
+
+def test_large_fleet_points_are_the_flying_agents_coloured_by_state(large_fleet):
+    from harness.recording.world import FLEET_COLOURS
+
+    path, _, frame, setup = large_fleet
+    t, positions = _column(path, "/world/fleet", "Points3D:positions")
+    _, colours = _column(path, "/world/fleet", "Points3D:colors")
+    assert len(t) == 20 * 5 + 1
+    np.testing.assert_allclose(np.diff(t), 0.2, atol=1e-9)  # sim_time's nanosecond rounding
+    packed = [int.from_bytes(bytes(c), "big") for c in FLEET_COLOURS]  # Rerun's RGBA as one u32
+    seen = {"avoiding": 0, "intruded": 0}
+    for time_s, points, colour in zip(t, positions, colours):
+        rows = frame[(frame.tick == round(time_s * 120)) & frame.active].sort_values("agent")
+        assert len(points) == len(rows) == 80
+        # the points are the agents in order (float32 in the file: 1e-3 m at ~200 m)
+        np.testing.assert_allclose(np.array(points)[:, :2], rows[["east_m", "north_m"]].to_numpy(), atol=1e-3)
+        intruded = rows.margin_m.to_numpy() < 0
+        avoiding = ~intruded & (rows.w_max.to_numpy() > 0)
+        expected = np.where(intruded, packed[2], np.where(avoiding, packed[1], packed[0]))
+        assert list(colour) == list(expected)
+        seen["avoiding"] += avoiding.sum()
+        seen["intruded"] += intruded.sum()
+    assert seen["avoiding"] > 0  # the colours were put to the test
+
+
+def test_large_fleet_events_and_paths(large_fleet):
+    path, summary, frame, setup = large_fleet
+    t, texts = _column(path, "/events", "TextLog:text")
+    onsets = sorted((round(when * 120), text[0].split(":")[0]) for when, text in zip(t, texts) if "limit reached" in text[0])
+    # limit onsets as the time series has them: the command the envelope clipped at one law step is
+    # limited over the interval that ends at the next; an onset is a step limited after one that was not
+    expected = []
+    for agent, rows in frame.groupby("agent", observed=True):
+        rows = rows.sort_values("tick")
+        cmd, applied = rows.turn_rate_cmd_dps.to_numpy(), rows.turn_rate_applied_dps.to_numpy()
+        clipped = np.isfinite(cmd) & (cmd != applied)
+        limited = np.concatenate(([False], clipped[:-1])) & rows.active.to_numpy()
+        for k in np.flatnonzero(limited & ~np.concatenate(([False], limited[:-1]))):
+            expected.append((int(rows.tick.iloc[k]), agent))
+    assert onsets == sorted(expected) and onsets  # not vacuous
+    assert len([x for x in texts if x[0].startswith("intrusion start")]) == summary.intrusions
+    # every agent's flown path, ending where it was at the end (float32 in the file: 1e-3 m)
+    strips = _static(path, "/world/paths", "LineStrips3D:strips")
+    last = frame[frame.tick == frame.tick.max()].sort_values("agent")[["east_m", "north_m"]].to_numpy()
+    assert len(strips) == 80
+    np.testing.assert_allclose(np.array([s[-1][:2] for s in strips]), last, atol=1e-3)
+    assert min(len(s) for s in strips) > 20  # a trail point every sample at 5 Hz for 20 s, and the end

@@ -38,8 +38,10 @@ def static_scene(source: Path, target: Path, time_s: float | None):
     The headless viewer takes its screenshot before a large recording has
     streamed in, so the snapshot gets the scene alone: every static entity of
     ``/world`` plus the latest value at or before ``time_s`` of every temporal
-    one, re-logged as static. Whole-flight paths are left out when a time is given.
-    Returns the aircraft's centre and a viewing distance for the camera.
+    one, re-logged as static; trails (whose points the viewer accumulates over
+    a time range) get every point of their range. Whole-flight paths are left
+    out when a time is given. Returns the aircraft's centre and a viewing
+    distance for the camera.
     """
     from rerun.chunk import RrdReader
 
@@ -51,6 +53,13 @@ def static_scene(source: Path, target: Path, time_s: float | None):
             chunks = list(RrdReader(str(source)).stream().to_chunks())
     except Exception as exc:  # noqa: BLE001 - the reader raises its own errors for damaged files
         raise UnreadableRecording(f"{source}: not a complete recording ({type(exc).__name__}: {exc})") from None
+    trail_ns, trails = None, {}
+    for chunk in chunks:
+        if chunk.entity_path == "/__properties/recording" and "trail_s" in chunk.to_record_batch().schema.names:
+            trail_ns = round(chunk.to_record_batch().column("trail_s").to_pylist()[0][0] * 1e9)
+    if limit_ns is None and trail_ns is not None:  # the end: the last time anything was drawn
+        limit_ns = max((max(c.to_record_batch().column("sim_time").cast("int64").to_pylist(), default=0) for c in chunks
+                        if c.entity_path.startswith("/world") and not c.is_static and "sim_time" in c.to_record_batch().schema.names), default=0)
     for chunk in chunks:
         path = chunk.entity_path
         if not path.startswith("/world"):
@@ -63,6 +72,13 @@ def static_scene(source: Path, target: Path, time_s: float | None):
         if "sim_time" not in batch.schema.names:
             continue
         times = np.array(batch.column("sim_time").cast("int64").to_pylist(), dtype=np.int64)
+        if trail_ns is not None and "/trails" in path:
+            shown = np.flatnonzero((times <= limit_ns) & (times >= limit_ns - trail_ns))
+            for name in ("LineStrips3D:strips", "Points3D:positions"):
+                if name in batch.schema.names:
+                    values = batch.column(name)
+                    trails.setdefault((path, name), []).extend(v for row in shown if values[int(row)].is_valid for v in values[int(row)].as_py())
+            continue
         for name in batch.schema.names:
             if ":" not in name:
                 continue
@@ -80,6 +96,9 @@ def static_scene(source: Path, target: Path, time_s: float | None):
     rec.set_log_time_enabled(False)
     rec.save(str(target))
     rec.send_chunks(static)
+    for (path, name), values in trails.items():
+        if values:
+            rec.log(path, rr.LineStrips3D(values) if name.startswith("LineStrips3D") else rr.Points3D(values), static=True)
     for path, fields in by_entity.items():
         if "translation" in fields:
             rec.log(path, rr.Transform3D(translation=fields["translation"][0], quaternion=rr.Quaternion(xyzw=fields["quaternion"][0])), static=True)
@@ -87,9 +106,12 @@ def static_scene(source: Path, target: Path, time_s: float | None):
             rec.log(path, rr.Cylinders3D(**{k: v for k, v in fields.items() if k in ("centers", "colors", "lengths", "radii")}), static=True)
         elif "strips" in fields:
             rec.log(path, rr.LineStrips3D(fields["strips"]), static=True)
+        elif "positions" in fields:  # a large fleet's agents
+            rec.log(path, rr.Points3D(**{k: v for k, v in fields.items() if k in ("positions", "colors", "radii")}), static=True)
     rec.flush()
     rec.disconnect()
-    centres = np.array([f["translation"][0] for p, f in by_entity.items() if p.startswith("/world/aircraft/") and "translation" in f])
+    centres = [f["translation"][0] for p, f in by_entity.items() if p.startswith("/world/aircraft/") and "translation" in f]
+    centres = np.array(centres + [q for p, f in by_entity.items() if p == "/world/fleet" and "positions" in f for q in f["positions"]])
     if len(centres) == 0:
         return None, None
     look_at = centres.mean(axis=0)

@@ -1,4 +1,15 @@
-"""One world's recorder: buffered samples, sent to the run's recording in columnar blocks."""
+"""One world's recorder: the loop's blocks of law steps, buffered as columns and sent to the
+run's recording in large blocks.
+
+The loop hands every block of law steps (:class:`harness.sim.timeseries.StepBlock`) to
+:meth:`WorldRecorder.block`; samples between law steps (a record rate above the law rate)
+come one at a time through :meth:`WorldRecorder.sample`. Both feed the same column
+buffers; nothing is done per agent and sample in Python. A fleet the dense pair search
+covers (up to ``DENSE_MAX_AGENTS``) keeps one entity per agent (a few calls per agent and
+block); a larger one is drawn as fleet-level entities, a constant number of calls per
+block whatever its size. Trails are samples the viewer accumulates over a visible time
+range (see :func:`harness.recording.recording.blueprint`), never rebuilt.
+"""
 
 import math
 
@@ -6,14 +17,18 @@ import numpy as np
 import rerun as rr
 
 from harness.recording.geometry import planform, quaternion_xyzw, time_columns, wedge
-from harness.recording.recording import Recording
-from harness.sim.neighbours import DENSE_MAX_AGENTS
+from harness.recording.recording import TRAIL_FRACTION, Recording, is_fleet
 
-BLOCK = 1000  # samples per send_columns block
-TRAIL_FRACTION = 0.2  # trails show this fraction of the run behind the cursor
+BLOCK = 1000  # samples per send_columns block (per-agent entities)
+FLEET_BLOCK_ROWS = 1 << 18  # agent-samples per block for fleet-level entities (~10 MB buffered)
+TRAIL_POINTS = 100  # trail points per trail length: the trail's resolution, whatever the rate
 # free, avoiding, intruded (RGBA)
 STATE_COLOURS = np.array([[80, 170, 255, 90], [255, 170, 0, 120], [230, 30, 30, 170]], dtype=np.uint8)
+FLEET_COLOURS = np.array([[80, 170, 255, 255], [255, 170, 0, 255], [230, 30, 30, 255]], dtype=np.uint8)  # opaque: points are small
+GHOST_COLOUR = [180, 180, 255, 60]
 PAIR_STATES = ("clear", "sensed", "avoid only", "intrusion")
+# per-sample columns, each (T, N): the recorder's whole state of a sample
+_COLUMNS = ("yaw_rad", "pitch_rad", "bank_rad", "speed_mps", "speed_cmd_mps", "turn_rate_rad_s", "u_cmd_rad_s", "w_max", "margin_m")
 
 
 class WorldRecorder:
@@ -30,8 +45,10 @@ class WorldRecorder:
         agents = setup.agents
         self.ids = agents.ids
         self.n = agents.n
-        self.radius_m = agents.radius_m
+        self.fleet = is_fleet(self.n)
+        self.radius_m = np.asarray(agents.radius_m, dtype=float)
         self.altitude_m = setup.altitude_m
+        self.sixdof_names = setup.mode != "unicycle"  # 6-DOF plots (bank, altitude) exist in this recording
         self.limit_name = "turn-rate limit" if setup.mode == "unicycle" else "turn-rate or bank limit"
         flown = setup.flown
         ra = setup.avoid_only_range_m
@@ -39,26 +56,45 @@ class WorldRecorder:
         self.Rs_m, self.Ra_m = flown.sensing.Rs_m, -math.inf if ra is None else ra
         self.every_ticks = recording.record_every_ticks
         self.tick_rate_hz = setup.rates.tick_hz
-        self.trail_s = TRAIL_FRACTION * flown.simulation.duration_s
-        self._rows: list[tuple] = []
-        # per-pair series and states for fleets the dense pair search covers; none beyond
-        self._pairs_i, self._pairs_j = np.triu_indices(self.n if self.n <= DENSE_MAX_AGENTS else 0, k=1)
-        self._pair_state = np.zeros(len(self._pairs_i), dtype=np.int8)
-        self._path: list[list] = [[] for _ in range(self.n)]
+        trail_s = TRAIL_FRACTION * flown.simulation.duration_s
+        self._trail_step = max(1, round(trail_s * self.tick_rate_hz / self.every_ticks / TRAIL_POINTS))
+        self._pending: list[dict] = []  # samples between law steps, merged in when their law steps' block arrives
+        self._chunks: list[dict] = []  # samples in time order, waiting for the next send
+        self._buffered = 0
+        self._texts: list[tuple] = []  # (tick, text, level): events waiting for the next send
         self._limited = np.zeros(self.n, dtype=bool)
-        self._samples = 0  # samples already flushed
+        self._state = np.zeros(self.n, dtype=np.int8)  # each agent's last drawn state (free, avoiding, intruded)
+        self._samples = 0  # samples already sent
+        self._trail_last = np.full((self.n, 3), np.nan)  # each agent's last trail point: the next segment's start
+        self._path: list[tuple] = []  # (positions (R, N, 3), active (R, N)) at the trail points
+        self._last_pos = np.full((self.n, 3), np.nan)  # each agent's last known position (any law step): where its path ends
+        self._last_seen = np.full(self.n, -1, dtype=np.int64)  # and its tick
         self.last_tick = 0
-        self._trail = [[] for _ in range(self.n)]
-        self._trail_step = max(1, round(self.trail_s * self.tick_rate_hz / self.every_ticks / 50))
+        # per-pair series and states for fleets the dense pair search covers; none beyond
+        self._pairs_i, self._pairs_j = np.triu_indices(0 if self.fleet else self.n, k=1)
+        self._pair_state = np.zeros(len(self._pairs_i), dtype=np.int8)
         self._static(flown, agents)
 
     def _static(self, scenario, agents):
         st = self.stream
         z = self.altitude_m
+        routes = [np.column_stack((r, np.full(len(r), z))) for r in (
+            np.vstack((agents.start_m[k], agents.waypoints_m[k, : agents.n_waypoints[k]])) for k in range(self.n)
+        )]
+        if self.fleet:
+            r_min = float(self.radius_m.min()) if self.n else 1.0
+            if not self.ghost:
+                st.log(f"{self.prefix}/routes", rr.LineStrips3D(routes, colors=[[200, 200, 200, 60]], radii=[r_min * 0.05]), static=True)
+                st.log(f"{self.prefix}/routes/waypoints", rr.Points3D(np.vstack([r[1:] for r in routes]), colors=[[255, 255, 255]], radii=[r_min * 0.3]), static=True)
+            # the trail's look, once: its positions are the only per-sample data
+            colour = GHOST_COLOUR if self.ghost else [255, 255, 255, 110]
+            st.log(f"{self.prefix}/trails", rr.Points3D.from_fields(radii=[r_min * 0.25], colors=[colour]), static=True)
+            return
         alpha = math.radians(scenario.sensing.alpha_s_deg)
+        st.set_time("sim_time", duration=0.0)
+        st.set_time("tick", sequence=0)
         for k, agent in enumerate(self.ids):
-            r = float(agents.radius_m[k])
-            tint = 60 if self.ghost else 255
+            r = float(self.radius_m[k])
             if not self.ghost:
                 st.log(f"{self.prefix}/aircraft/{agent}/shape", rr.LineStrips3D(planform(2 * r), colors=[[240, 240, 240]], radii=[r * 0.03]), static=True)
                 outline, vertices, triangles = wedge(self.Rs_m + r, alpha)
@@ -68,110 +104,188 @@ class WorldRecorder:
                     rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles, albedo_factor=[120, 200, 120, 12]),
                     static=True,
                 )
-            route = np.vstack((agents.start_m[k], agents.waypoints_m[k, : agents.n_waypoints[k]]))
-            route3 = np.column_stack((route, np.full(len(route), z)))
-            if not self.ghost:
-                st.log(f"{self.prefix}/routes/{agent}", rr.LineStrips3D([route3], colors=[[200, 200, 200, 90]], radii=[r * 0.02]), static=True)
-                st.log(f"{self.prefix}/routes/{agent}/waypoints", rr.Points3D(route3[1:], colors=[[255, 255, 255]], radii=[r * 0.15]), static=True)
-            st.set_time("sim_time", duration=0.0)
-            st.set_time("tick", sequence=0)
+                st.log(f"{self.prefix}/routes/{agent}", rr.LineStrips3D([routes[k]], colors=[[200, 200, 200, 90]], radii=[r * 0.02]), static=True)
+                st.log(f"{self.prefix}/routes/{agent}/waypoints", rr.Points3D(routes[k][1:], colors=[[255, 255, 255]], radii=[r * 0.15]), static=True)
             st.log(
                 f"{self.prefix}/zones/{agent}",
-                rr.Cylinders3D(lengths=[0.2 * r], radii=[r], centers=[[*agents.start_m[k], z]], colors=[STATE_COLOURS[0]] if not self.ghost else [[180, 180, 255, tint]]),
-                static=False,
+                rr.Cylinders3D(lengths=[0.2 * r], radii=[r], centers=[[*agents.start_m[k], z]], colors=[STATE_COLOURS[0]] if not self.ghost else [GHOST_COLOUR]),
             )
+            colour = [180, 180, 255, 110] if self.ghost else [255, 255, 255, 110]
+            st.log(f"{self.prefix}/trails/{agent}", rr.LineStrips3D.from_fields(radii=[r * 0.02], colors=[colour]), static=True)
         if not self.ghost:
             st.log("plots/separation", rr.SeriesLines(widths=[1.5]), static=True)
 
-    # -- per sample --------------------------------------------------------
+    # -- what the loop hands in ---------------------------------------------
+    def block(self, steps):
+        """A block of law steps (:class:`harness.sim.timeseries.StepBlock`): limit onsets from
+        every step, the steps at the record rate into the buffers (copies)."""
+        self._limit_onsets(steps.tick, steps.limited)
+        v = steps.values
+        if len(steps.tick):  # the path ends where the agent was last, sampled or not
+            self._note_last(steps.tick, v["east_m"], v["north_m"], v.get("altitude_m"), steps.active & np.isfinite(v["east_m"]) & np.isfinite(v["north_m"]))
+        keep = steps.tick % self.every_ticks == 0
+        if keep.any():
+            tick = steps.tick[keep]
+            z = v["altitude_m"][keep] if "altitude_m" in v else np.full((len(tick), self.n), self.altitude_m)
+            sample = {
+                "tick": tick.astype(np.int64), "law_step": np.ones(len(tick), dtype=bool), "active": steps.active[keep],
+                "position_m": np.stack((v["east_m"][keep], v["north_m"][keep], z), axis=-1),
+                "altitude_m": v["altitude_m"][keep] if "altitude_m" in v else None,
+                "yaw_rad": v["yaw_rad"][keep] if "yaw_rad" in v else v["theta_rad"][keep],
+                **{name: v[name][keep] if name in v else np.zeros((len(tick), self.n)) for name in _COLUMNS if name != "yaw_rad"},
+            }
+            self._append(sample)
+        self.last_tick = max(self.last_tick, int(steps.tick[-1])) if len(steps.tick) else self.last_tick
+
     def sample(self, tick: int, obs, active, command):
-        """One sample of the world (its state, and the law's command held then); everything
-        derived is computed per block in :meth:`flush`."""
-        u_cmd, v_cmd, w_max = command.u_rad_s, command.v_mps, command.w_max
+        """One sample strictly between law steps (a record rate above the law rate): the state
+        then and the command held; it joins the buffers when its law steps' block arrives."""
         n = self.n
-        pos = obs.position_3d_m if obs.position_3d_m is not None else np.column_stack((obs.position_m, np.full(n, self.altitude_m)))
-        self._rows.append(
-            (
-                tick,
-                pos.copy(),
-                (obs.yaw_rad if obs.yaw_rad is not None else obs.theta_rad).copy(),
-                np.zeros(n) if obs.pitch_rad is None else obs.pitch_rad.copy(),
-                np.zeros(n) if obs.bank_rad is None else obs.bank_rad.copy(),
-                active.copy(),
-                np.asarray(obs.speed_mps, float).copy(),
-                np.asarray(v_cmd, float).copy(),
-                np.asarray(obs.turn_rate_rad_s, float).copy(),
-                np.asarray(u_cmd, float).copy(),
-                None if obs.altitude_m is None else obs.altitude_m.copy(),
-                np.asarray(w_max, float).copy(),
-            )
-        )
-        self.last_tick = tick
-        if len(self._rows) >= BLOCK:
+        z = obs.altitude_m if obs.altitude_m is not None else np.full(n, self.altitude_m)
+
+        def row(x):
+            return np.array(x, dtype=float).reshape(1, n) if x is not None else np.zeros((1, n))
+
+        self._pending.append({
+            "tick": np.array([tick], dtype=np.int64), "law_step": np.zeros(1, dtype=bool), "active": np.array(active, dtype=bool).reshape(1, n),
+            "position_m": np.column_stack((obs.position_m, z)).reshape(1, n, 3), "altitude_m": None if obs.altitude_m is None else row(obs.altitude_m),
+            "yaw_rad": row(obs.yaw_rad if obs.yaw_rad is not None else obs.theta_rad), "pitch_rad": row(obs.pitch_rad), "bank_rad": row(obs.bank_rad),
+            "speed_mps": row(obs.speed_mps), "speed_cmd_mps": row(np.broadcast_to(command.v_mps, n)), "turn_rate_rad_s": row(obs.turn_rate_rad_s),
+            "u_cmd_rad_s": row(command.u_rad_s), "w_max": row(np.broadcast_to(command.w_max, n)), "margin_m": np.full((1, n), np.nan),
+        })
+        self.last_tick = max(self.last_tick, tick)
+
+    def _append(self, sample):
+        """Samples into the time-ordered buffers: the samples between law steps taken before
+        this block's last step join it, in tick order; send when the buffers are full."""
+        if self._pending:
+            sample = _concat(self._pending + [sample])
+            self._pending = []
+            order = np.argsort(sample["tick"], kind="stable")
+            sample = {k: (None if v is None else v[order]) for k, v in sample.items()}
+        self._chunks.append(sample)
+        self._buffered += len(sample["tick"])
+        if self._buffered >= BLOCK or self._buffered * self.n >= FLEET_BLOCK_ROWS:
             self.flush()
 
-    def _pair_states(self, tick, margin):
-        """Log each pair's state where it changes; ``margin`` is (T, P)."""
-        code = np.where(np.isnan(margin), 0, np.where(margin < 0, 3, np.where(margin <= self.Ra_m, 2, np.where(margin < self.Rs_m, 1, 0))))
-        previous = np.vstack((self._pair_state[None, :], code[:-1]))
-        for p in np.flatnonzero((code != previous).any(axis=0)):
-            rows = np.flatnonzero(code[:, p] != previous[:, p])
-            name = f"{self.ids[self._pairs_i[p]]}-{self.ids[self._pairs_j[p]]}"
-            t = tick[rows]
-            self.stream.send_columns(
-                f"pairs/{name}",
-                indexes=time_columns(t, self.tick_rate_hz),
-                columns=rr.StateChange.columns(state=[PAIR_STATES[c] for c in code[rows, p]]),
-            )
-        if len(code):
-            self._pair_state = code[-1].astype(np.int8)
+    def _note_last(self, tick, east, north, up, active):
+        """Each agent's latest position among these rows (ticks ascending; ``active``: where it
+        flew and is finite), if later than the one known; ``up`` None: the world's altitude."""
+        last = len(tick) - 1 - np.argmax(active[::-1], axis=0)
+        agents = np.flatnonzero(active[last, np.arange(self.n)] & (tick[last] > self._last_seen))
+        rows = last[agents]
+        self._last_pos[agents] = np.column_stack((east[rows, agents], north[rows, agents], np.full(len(agents), self.altitude_m) if up is None else up[rows, agents]))
+        self._last_seen[agents] = tick[rows]
 
-    def events(self, tick: int, separation, limited: np.ndarray):
-        """Drain the separation monitor's intrusion events; log limit onsets (``limited``: the
-        agents the limit cut over the interval that ended at ``tick``)."""
-        if self.ghost:
-            separation.events.clear()
+    def _limit_onsets(self, tick, limited):
+        """An event for each agent the limit starts to cut (``limited``: (T, N), per law step)."""
+        if self.ghost or not len(tick):
             return
-        for tick, kind, (a, b), distance in separation.events:
-            if kind == "start":
-                self.rec.event(tick, f"intrusion start {a}-{b}: {distance:.2f} m apart", rr.TextLogLevel.ERROR)
-            else:
-                self.rec.event(tick, f"intrusion end {a}-{b}: closest {distance:.2f} m", rr.TextLogLevel.WARN)
+        before = np.vstack((self._limited[None, :], limited[:-1]))
+        rows, agents = np.nonzero(limited & ~before)
+        self._texts += [(int(tick[t]), f"{self.ids[k]}: {self.limit_name} reached", rr.TextLogLevel.WARN) for t, k in zip(rows, agents)]
+        self._limited = limited[-1].copy()
+
+    def events(self, tick: int, separation):
+        """Drain the separation monitor's intrusion events."""
+        if not self.ghost:
+            for when, kind, (a, b), distance in separation.events:
+                if kind == "start":
+                    self._texts.append((when, f"intrusion start {a}-{b}: {distance:.2f} m apart", rr.TextLogLevel.ERROR))
+                else:
+                    self._texts.append((when, f"intrusion end {a}-{b}: closest {distance:.2f} m", rr.TextLogLevel.WARN))
         separation.events.clear()
-        for k in np.flatnonzero(limited & ~self._limited):
-            self.rec.event(tick, f"{self.ids[k]}: {self.limit_name} reached", rr.TextLogLevel.WARN)
-        self._limited = limited.copy()
 
     def arrived(self, tick: int, newly):
         if not self.ghost:
-            for k in np.flatnonzero(newly):
-                self.rec.event(tick, f"{self.ids[k]} arrived", rr.TextLogLevel.INFO)
+            self._texts += [(tick, f"{self.ids[k]} arrived", rr.TextLogLevel.INFO) for k in np.flatnonzero(newly)]
 
     def failed(self, tick: int, failure):
         if not self.ghost:
-            self.rec.event(tick, f"RUN FAILED: {failure.agent} at t = {failure.time_s:.3f} s: {failure.cause}", rr.TextLogLevel.CRITICAL)
+            self._texts.append((tick, f"RUN FAILED: {failure.agent} at t = {failure.time_s:.3f} s: {failure.cause}", rr.TextLogLevel.CRITICAL))
 
     # -- columnar blocks ---------------------------------------------------
     def flush(self):
-        if not self._rows:
+        """Send what is buffered (samples between law steps still waiting too: the run ends here)."""
+        if self._pending:
+            pending, self._pending = self._pending, []
+            sample = _concat(pending)
+            order = np.argsort(sample["tick"], kind="stable")
+            self._chunks.append({k: (None if v is None else v[order]) for k, v in sample.items()})
+        if self._texts:
+            texts, self._texts = self._texts, []
+            ticks = np.array([t for t, _, _ in texts], dtype=np.int64)
+            self.stream.send_columns(
+                "events", indexes=time_columns(ticks, self.tick_rate_hz),
+                columns=rr.TextLog.columns(text=[t for _, t, _ in texts], level=[lv for _, _, lv in texts]),
+            )
+        if not self._chunks:
             return
-        rows, self._rows = self._rows, []
-        st = self.stream
-        tick = np.array([r[0] for r in rows])
-        pos = np.array([r[1] for r in rows])  # (T, N, 3)
-        quat = quaternion_xyzw(*(np.array([r[c] for r in rows]) for c in (2, 3, 4)))
-        yaw_only = quaternion_xyzw(np.array([r[2] for r in rows]), 0.0, 0.0)
-        active = np.array([r[5] for r in rows])
+        s = _concat(self._chunks)
+        self._chunks, self._buffered = [], 0
+        pos = s["position_m"]
+        active = s["active"] & np.isfinite(pos).all(axis=-1)  # a failing step's diverged agents are not drawn
+        on_trail = (np.arange(len(s["tick"])) + self._samples) % self._trail_step == 0
+        self._samples += len(s["tick"])
+        trail_rows = np.flatnonzero(on_trail)
+        self._path.append((pos[trail_rows], active[trail_rows]))
+        self._note_last(s["tick"], pos[..., 0], pos[..., 1], pos[..., 2], active)
+        if self.fleet:
+            self._send_fleet(s, pos, active, on_trail)
+        else:
+            self._send_agents(s, pos, active, on_trail)
+
+    def _send_fleet(self, s, pos, active, on_trail):
+        """Fleet-level entities: a constant number of calls whatever the fleet's size."""
+        st, tick = self.stream, s["tick"]
+        margin = s["margin_m"]
+        # intruded from the law steps' nearest margins; samples between law steps hold the last step's
+        law = s["law_step"]
+        intruded = np.where(law[:, None], margin < 0, False)
+        source = np.maximum.accumulate(np.where(law, np.arange(len(tick)), -1))
+        intruded = np.where((source >= 0)[:, None], intruded[np.maximum(source, 0)], self._state[None, :] == 2)
+        state = np.where(intruded, 2, np.where(s["w_max"] > 0, 1, 0)).astype(np.int8)
+        self._state = state[-1]
+        rows = active.any(axis=1)
+        if rows.any():
+            counts = active[rows].sum(axis=1)
+            points = rr.Points3D.columns(
+                positions=pos[rows][active[rows]].astype(np.float32),
+                colors=(np.array([GHOST_COLOUR], dtype=np.uint8)[np.zeros_like(state)] if self.ghost else FLEET_COLOURS[state])[rows][active[rows]],
+                radii=np.broadcast_to(self.radius_m, active.shape)[rows][active[rows]].astype(np.float32),
+            )
+            st.send_columns(f"{self.prefix}/fleet", indexes=time_columns(tick[rows], self.tick_rate_hz), columns=points.partition(counts))
+        trail = on_trail & rows
+        if trail.any():
+            st.send_columns(
+                f"{self.prefix}/trails", indexes=time_columns(tick[trail], self.tick_rate_hz),
+                columns=rr.Points3D.columns(positions=pos[trail][active[trail]].astype(np.float32)).partition(active[trail].sum(axis=1)),
+            )
+        if self.ghost:
+            return
+        # fleet-wide figures per law step (per agent: timeseries.parquet)
+        law_rows = law & rows
+        if law_rows.any():
+            m = np.where(active & np.isfinite(margin), margin, np.inf)[law_rows].min(axis=1)
+            idx = time_columns(tick[law_rows], self.tick_rate_hz)
+            st.send_columns("plots/fleet/min_margin", indexes=idx, columns=rr.Scalars.columns(scalars=np.where(np.isinf(m), np.nan, m)))
+        idx = time_columns(tick, self.tick_rate_hz)
+        st.send_columns("plots/fleet/flying", indexes=idx, columns=rr.Scalars.columns(scalars=active.sum(axis=1).astype(float)))
+        st.send_columns("plots/fleet/avoiding", indexes=idx, columns=rr.Scalars.columns(scalars=(active & (state == 1)).sum(axis=1).astype(float)))
+        st.send_columns("plots/fleet/intruded", indexes=idx, columns=rr.Scalars.columns(scalars=(active & (state == 2)).sum(axis=1).astype(float)))
+
+    def _send_agents(self, s, pos, active, on_trail):
+        """One entity per agent (a few calls per agent and block): the documented layout."""
+        st, tick = self.stream, s["tick"]
+        quat = quaternion_xyzw(s["yaw_rad"], s["pitch_rad"], s["bank_rad"])
+        yaw_only = quaternion_xyzw(s["yaw_rad"], 0.0, 0.0)
         series = {
-            "speed": np.array([r[6] for r in rows]),
-            "speed/cmd": np.array([r[7] for r in rows]),
-            "turn_rate": np.array([r[8] for r in rows]),
-            "turn_rate/cmd": np.array([r[9] for r in rows]),
-            "avoidance_weight": np.array([r[11] for r in rows]),
+            "speed": s["speed_mps"], "speed/cmd": s["speed_cmd_mps"], "turn_rate": s["turn_rate_rad_s"],
+            "turn_rate/cmd": s["u_cmd_rad_s"], "avoidance_weight": s["w_max"],
         }
-        if rows[0][10] is not None:
-            series["bank"] = np.array([r[4] for r in rows])
-            series["altitude"] = np.array([r[10] for r in rows])
+        if s["altitude_m"] is not None:
+            series["bank"] = s["bank_rad"]
+            series["altitude"] = s["altitude_m"]
         delta = pos[:, self._pairs_j, :2] - pos[:, self._pairs_i, :2]
         dist = np.hypot(delta[..., 0], delta[..., 1])  # (T, P)
         dist[~(active[:, self._pairs_i] & active[:, self._pairs_j])] = np.nan
@@ -181,14 +295,9 @@ class WorldRecorder:
         hit_t, hit_p = np.nonzero(margin < 0)
         intruded[hit_t, self._pairs_i[hit_p]] = True
         intruded[hit_t, self._pairs_j[hit_p]] = True
-        state = np.where(intruded, 2, np.where(series["avoidance_weight"] > 0, 1, 0))
+        state = np.where(intruded, 2, np.where(s["w_max"] > 0, 1, 0))
         if not self.ghost:
             self._pair_states(tick, margin)
-        samples_before = self._samples
-        self._samples += len(rows)
-        on_trail = (np.arange(len(rows)) + samples_before) % self._trail_step == 0
-        for k in range(self.n):
-            self._path[k].extend(pos[active[:, k] & on_trail, k])
 
         def times(mask):
             return time_columns(tick[mask], self.tick_rate_hz)
@@ -205,26 +314,22 @@ class WorldRecorder:
             else:
                 st.send_columns(f"{self.prefix}/zones/{agent}", indexes=idx, columns=rr.Cylinders3D.columns(centers=pos[m, k]))
             for name, values in series.items():
-                path = f"{self.plots}/{name.split('/')[0]}/{agent}" + ("/cmd" if name.endswith("/cmd") else "")
-                st.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=values[m, k]))
-            # trails: the recent path as a polyline of about 50 points, refreshed at each point
-            strips, strip_ticks = [], []
-            trail = self._trail[k]
-            for row in np.flatnonzero(m & on_trail):
-                t_now = tick[row] / self.tick_rate_hz
-                trail.append((t_now, pos[row, k]))
-                while trail and trail[0][0] < t_now - self.trail_s:
-                    trail.pop(0)
-                if len(trail) > 1:
-                    strips.append(np.array([p for _, p in trail]))
-                    strip_ticks.append(tick[row])
-            if strips:
-                strip_ticks = np.array(strip_ticks)
-                st.send_columns(
-                    f"{self.prefix}/trails/{agent}",
-                    indexes=time_columns(strip_ticks, self.tick_rate_hz),
-                    columns=rr.LineStrips3D.columns(strips=strips).partition([1] * len(strips)),
-                )
+                shown = m & np.isfinite(values[:, k])  # the last step holds no command
+                if shown.any():
+                    path = f"{self.plots}/{name.split('/')[0]}/{agent}" + ("/cmd" if name.endswith("/cmd") else "")
+                    st.send_columns(path, indexes=times(shown), columns=rr.Scalars.columns(scalars=values[shown, k]))
+            # the trail: one segment per trail point, from the one before; the viewer shows the recent ones
+            rows = np.flatnonzero(m & on_trail)
+            if len(rows):
+                points = pos[rows, k]
+                starts = np.vstack((self._trail_last[k][None, :], points[:-1]))
+                segments = np.stack((starts, points), axis=1)[np.isfinite(starts).all(axis=1)]
+                self._trail_last[k] = points[-1]
+                if len(segments):
+                    st.send_columns(
+                        f"{self.prefix}/trails/{agent}", indexes=time_columns(tick[rows[-len(segments):]], self.tick_rate_hz),
+                        columns=rr.LineStrips3D.columns(strips=segments.astype(np.float32)).partition(np.ones(len(segments), dtype=np.int64)),
+                    )
         if not self.ghost:
             for p in range(dist.shape[1]):
                 m = ~np.isnan(dist[:, p]) & (dist[:, p] < self.Rs_m + required[p])
@@ -238,13 +343,49 @@ class WorldRecorder:
                 columns=rr.Scalars.columns(scalars=np.full(len(tick), float(required.min()) if len(required) else 0.0)),
             )
 
+    def _pair_states(self, tick, margin):
+        """Log each pair's state where it changes; ``margin`` is (T, P)."""
+        code = np.where(np.isnan(margin), 0, np.where(margin < 0, 3, np.where(margin <= self.Ra_m, 2, np.where(margin < self.Rs_m, 1, 0))))
+        previous = np.vstack((self._pair_state[None, :], code[:-1]))
+        for p in np.flatnonzero((code != previous).any(axis=0)):
+            rows = np.flatnonzero(code[:, p] != previous[:, p])
+            name = f"{self.ids[self._pairs_i[p]]}-{self.ids[self._pairs_j[p]]}"
+            self.stream.send_columns(
+                f"pairs/{name}",
+                indexes=time_columns(tick[rows], self.tick_rate_hz),
+                columns=rr.StateChange.columns(state=[PAIR_STATES[c] for c in code[rows, p]]),
+            )
+        if len(code):
+            self._pair_state = code[-1].astype(np.int8)
+
     def finish(self):
-        """Flush the last block and draw each complete flown path."""
+        """Send the last block and draw each complete flown path (ending where the agent was last recorded)."""
         self.flush()
+        colour = [180, 180, 255, 110] if self.ghost else [255, 255, 255, 110]
+        if self._path:
+            pos = np.concatenate([p for p, _ in self._path])
+            active = np.concatenate([a for _, a in self._path])
+        else:
+            pos, active = np.zeros((0, self.n, 3)), np.zeros((0, self.n), dtype=bool)
+        paths = []
+        for k in range(self.n):
+            points = pos[active[:, k], k]
+            if np.isfinite(self._last_pos[k]).all() and not (len(points) and np.array_equal(points[-1], self._last_pos[k])):
+                points = np.vstack((points, self._last_pos[k]))
+            paths.append(points)
+        if self.fleet:
+            drawn = [p for p in paths if len(p) > 1]
+            if drawn:
+                r = float(self.radius_m.min())
+                self.stream.log(f"{self.prefix}/paths", rr.LineStrips3D(drawn, colors=[colour], radii=[r * 0.05]), static=True)
+            return
         for k, agent in enumerate(self.ids):
-            if len(self._path[k]) > 1:
-                path = np.array(self._path[k])
-                colour = [180, 180, 255, 110] if self.ghost else [255, 255, 255, 110]
-                self.stream.log(f"{self.prefix}/paths/{agent}", rr.LineStrips3D([path], colors=[colour], radii=[float(self.radius_m[k]) * 0.02]), static=True)
+            if len(paths[k]) > 1:
+                self.stream.log(f"{self.prefix}/paths/{agent}", rr.LineStrips3D([paths[k]], colors=[colour], radii=[float(self.radius_m[k]) * 0.02]), static=True)
 
 
+def _concat(samples: list[dict]) -> dict:
+    """Buffers of samples joined along time (``altitude_m`` None in a world without it)."""
+    if len(samples) == 1:
+        return samples[0]
+    return {k: (None if samples[0][k] is None else np.concatenate([s[k] for s in samples])) for k in samples[0]}

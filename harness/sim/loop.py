@@ -9,7 +9,7 @@ time ``tick / tick_rate``, never accumulated):
      airspace; when none is left, the run ends;
   4. sensing and the law give the (u, v) command; the world applies its
      envelope to it, once, and holds it;
-  5. the recorder samples and the time series takes its rows; the world
+  5. the time series (and, through its blocks, the recorder) takes its rows; the world
      advances to the next law step (the 6-DOF world runs its autopilot at
      its own rate and every FDM each tick).
 The state at the end of the duration is observed too, so samples cover it; a
@@ -86,7 +86,7 @@ class NullRecorder:
     def sample(self, tick, obs, active, command):
         pass
 
-    def events(self, tick, separation, limited):
+    def events(self, tick, separation):
         separation.events.clear()
 
     def arrived(self, tick, newly):
@@ -125,17 +125,20 @@ def reversal_threshold_rad_s(setup: RunSetup):
 def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bool = False, series=None) -> WorldRun:
     """Fly the run's scenario in one world (``kind``: "unicycle" or "6dof").
 
-    A ``recorder`` (:class:`harness.recording.world.WorldRecorder`) gets a
-    sample every ``recorder.every_ticks`` ticks and the run's events; a
+    A ``recorder`` (:class:`harness.recording.world.WorldRecorder`) gets the
+    time series' blocks of law steps, the samples between law steps when
+    ``recorder.every_ticks`` is finer, and the run's events; a
     ``series`` sink (:mod:`harness.results.timeseries`) gets this world's
     rows of the time series, one per agent and law step."""
     if kind not in WORLDS:
         raise ValueError(f"world {kind!r}: expected one of {', '.join(WORLDS)}")
     rates, a = setup.rates, setup.agents
     step_ticks = rates.law_every_ticks  # samples at the law rate; worlds step finer in between
+    recording = recorder is not None
     recorder = recorder or NullRecorder(step_ticks)
     history = Trace() if trace else NoTrace()
-    rows = NoSeries() if series is None else SeriesCollector(setup, kind, series)
+    # the recorder takes its law-step samples from the collector's blocks
+    rows = SeriesCollector(setup, kind, series, consumers=(recorder.block,) if recording else ()) if series is not None or recording else NoSeries()
     agents = AgentMonitor(a.n, rates.law_hz, setup.flown.blocked, reversal_threshold_rad_s(setup))
     try:
         world = make_world(setup, kind)
@@ -158,76 +161,74 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     report_every_ticks = max(step_ticks, (rates.duration_ticks // 100) // step_ticks * step_ticks)
     started = time.perf_counter()
 
-    for tick in rates.law_ticks():
-        obs = world.observe()
-        diverged = world.failure(obs)
-        if diverged is not None:
-            failure = Failure(a.ids[diverged[0]], rates.time_s(tick), diverged[1])
-            # the state that ended the run, in the series (no command); its margin over the
-            # finite positions only: the separation monitor does not observe this step
-            seen = active & np.isfinite(obs.position_m).all(axis=1)
-            rows.add(tick, obs, active, finder.pairs(obs.position_m, seen, pair_range_m))
-            recorder.failed(tick, failure)
-            ended_by = "failure"
-            break
-        previous = previous or obs
-        if tick > previous.tick:
-            interval = Interval(
-                tick - previous.tick, active, command.u_rad_s, command.v_mps, world.u_applied, world.turn_rate_limit_rad_s,
-                world.limited_ticks, np.linalg.norm(obs.position_m - previous.position_m, axis=1), obs, **world.interval_extras(),
-            )
-            for monitor in (agents, approach, world_metrics):
-                monitor.observe_interval(interval)
-        pairs = finder.pairs(obs.position_m, active, pair_range_m)
-        separation.observe(tick, tick - previous.tick, pairs[0], pairs[1], previous.position_m, obs.position_m, previous.position_3d_m, obs.position_3d_m)
-        previous = obs
-        flying, observed = active, pairs  # the step's rows read the fleet as the separation monitor saw it
-        if tick == rates.duration_ticks:
-            rows.add(tick, obs, flying, observed, limited=(world.limited_ticks > 0) & flying)
-            if tick % recorder.every_ticks == 0:
-                recorder.sample(tick, obs, active, command)
-            break
-        newly = guidance.arrivals(obs.position_m, active)
-        if newly.any():
-            agents.arrived(tick, newly)
-            recorder.arrived(tick, newly)
-            active = active & ~newly
-            if not active.any():  # everyone has left the airspace: nothing left to observe
-                ended_by = "all arrived"
-                rows.add(tick, obs, flying, observed, limited=(world.limited_ticks > 0) & flying)
-                if tick % recorder.every_ticks == 0:
-                    recorder.sample(tick, obs, active, command)
+    try:
+        for tick in rates.law_ticks():
+            obs = world.observe()
+            diverged = world.failure(obs)
+            if diverged is not None:
+                failure = Failure(a.ids[diverged[0]], rates.time_s(tick), diverged[1])
+                # the state that ended the run, in the series (no command); its margin over the
+                # finite positions only: the separation monitor does not observe this step
+                seen = active & np.isfinite(obs.position_m).all(axis=1)
+                rows.add(tick, obs, active, finder.pairs(obs.position_m, seen, pair_range_m))
+                recorder.failed(tick, failure)
+                ended_by = "failure"
                 break
+            previous = previous or obs
+            if tick > previous.tick:
+                interval = Interval(
+                    tick - previous.tick, active, command.u_rad_s, command.v_mps, world.u_applied, world.turn_rate_limit_rad_s,
+                    world.limited_ticks, np.linalg.norm(obs.position_m - previous.position_m, axis=1), obs, **world.interval_extras(),
+                )
+                for monitor in (agents, approach, world_metrics):
+                    monitor.observe_interval(interval)
             pairs = finder.pairs(obs.position_m, active, pair_range_m)
-        try:
-            command = guidance.command(obs.position_m, obs.theta_rad, pairs, tick // step_ticks, active)
-        except LawFailure as exc:
-            failure = Failure(a.ids[exc.agent], rates.time_s(tick), exc.cause)
-            rows.add(tick, obs, flying, observed)  # the step the law failed at, without its command
-            recorder.failed(tick, failure)
-            ended_by = "failure"
-            break
-        agents.observe_law(active, command)
-        history.add(tick, obs, command, active)
-        world.command(command.u_rad_s, command.v_mps)
-        limited = (world.limited_ticks > 0) & active
-        rows.add(tick, obs, flying, observed, command, world.u_applied, limited)
-        recorder.events(tick, separation, limited)
-        if tick % recorder.every_ticks == 0:
-            recorder.sample(tick, obs, active, command)
-        if recorder.every_ticks < step_ticks:
-            held = (active, command)  # the recorder copies what it keeps
-            world.advance(step_ticks, on_sample=lambda o: recorder.sample(o.tick, o, *held), sample_every_ticks=recorder.every_ticks)
-        else:
-            world.advance(step_ticks)
-        if progress is not None and tick % report_every_ticks == 0:
-            progress(tick / rates.duration_ticks)
+            separation.observe(tick, tick - previous.tick, pairs[0], pairs[1], previous.position_m, obs.position_m, previous.position_3d_m, obs.position_3d_m)
+            previous = obs
+            flying, observed = active, pairs  # the step's rows read the fleet as the separation monitor saw it
+            if tick == rates.duration_ticks:
+                rows.add(tick, obs, flying, observed, limited=(world.limited_ticks > 0) & flying)
+                break
+            newly = guidance.arrivals(obs.position_m, active)
+            if newly.any():
+                agents.arrived(tick, newly)
+                recorder.arrived(tick, newly)
+                active = active & ~newly
+                if not active.any():  # everyone has left the airspace: nothing left to observe
+                    ended_by = "all arrived"
+                    rows.add(tick, obs, flying, observed, limited=(world.limited_ticks > 0) & flying)
+                    break
+                pairs = finder.pairs(obs.position_m, active, pair_range_m)
+            try:
+                command = guidance.command(obs.position_m, obs.theta_rad, pairs, tick // step_ticks, active)
+            except LawFailure as exc:
+                failure = Failure(a.ids[exc.agent], rates.time_s(tick), exc.cause)
+                rows.add(tick, obs, flying, observed)  # the step the law failed at, without its command
+                recorder.failed(tick, failure)
+                ended_by = "failure"
+                break
+            agents.observe_law(active, command)
+            history.add(tick, obs, command, active)
+            world.command(command.u_rad_s, command.v_mps)
+            limited = (world.limited_ticks > 0) & active
+            rows.add(tick, obs, flying, observed, command, world.u_applied, limited)
+            recorder.events(tick, separation)
+            if recorder.every_ticks < step_ticks:
+                held = (active, command)  # the recorder copies what it keeps
+                world.advance(step_ticks, on_sample=lambda o: recorder.sample(o.tick, o, *held), sample_every_ticks=recorder.every_ticks)
+            else:
+                world.advance(step_ticks)
+            if progress is not None and tick % report_every_ticks == 0:
+                progress(tick / rates.duration_ticks)
+    except BaseException:
+        rows.finish()  # a run cut short: the steps flown so far still reach the recorder
+        raise
     loop_wall_s = time.perf_counter() - started
     separation.finish()
     agents.finish()
     rows.finish()
     world_metrics.finish()
-    recorder.events(previous.tick if previous is not None else 0, separation, np.zeros(a.n, dtype=bool))
+    recorder.events(previous.tick if previous is not None else 0, separation)
     recorder.finish()
     ended_tick = previous.tick if previous is not None else 0
     return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, history if trace else None, loop_wall_s)

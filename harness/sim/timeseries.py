@@ -37,7 +37,7 @@ class StepBlock:
 class NoSeries:
     """What a run without a time series is handed, so the loop has no branches."""
 
-    def add(self, *args):
+    def add(self, *args, **kwargs):
         pass
 
     def finish(self):
