@@ -81,7 +81,7 @@ class Roelofsen2015:
             yield "Ra_m", self.Ra_m, f"a number < sensing.Rs_m ({rs}) (m)"
 
 
-@law(Roelofsen2015)
+@law(Roelofsen2015, kernel="controllers.kernels:roelofsen2015")
 def roelofsen2015(inputs: LawInputs, params: Roelofsen2015):
     """Roelofsen, Martinoli and Gillet (ACC 2015), Eq. 7-10: turn right and slow down for what is sensed.
 
@@ -95,7 +95,7 @@ def roelofsen2015(inputs: LawInputs, params: Roelofsen2015):
     )
 
 
-@law(Roelofsen2015)
+@law(Roelofsen2015, kernel="controllers.kernels:navigation_only")
 def navigation_only(inputs: LawInputs, params: Roelofsen2015):
     """Eq. 5-6 alone, ignoring everything sensed: the no-avoidance reference of roelofsen2015.
 

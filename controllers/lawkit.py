@@ -18,6 +18,13 @@ keeps state between law steps (an intruder's last position, to estimate its
 velocity) declares ``initial_state``; it is then called as
 ``function(inputs, params, state)`` and returns ``(u, v, w_max, state)``.
 
+A law may also declare a compiled kernel, ``@law(Params, kernel="package.module:name")``:
+a ``numba.njit(cache=True)`` function doing the same arithmetic agent by agent
+(:mod:`controllers.kernels` holds the shipped laws' and the signature). The harness
+then runs the law step compiled; the numpy function stays the specification, and a
+test should hold the two bit-identical (docs/laws.md, "Compiled kernels"). The
+kernel is named, not imported, so declaring a law does not import numba.
+
 The metadata :func:`parameter` attaches is the one the scenario schema reads
 (:class:`Setting`), so a law's keys are validated, documented and scaled like
 every other scenario key.
@@ -133,18 +140,24 @@ class LawDeclaration:
 
     params: type
     initial_state: Callable[[int, Any], Any] | None = None  # (n_agents, params) -> the state before the first step
+    kernel: str | None = None  # "package.module:name" of the law's compiled kernel (controllers.kernels.SIGNATURE)
 
     @property
     def stateful(self) -> bool:
         return self.initial_state is not None
 
 
-def law(params: type = NoParameters, *, initial_state=None):
+KERNEL_PARAMETER_TYPES = (float, int, bool)  # what a kernel reads: one float row per parameter
+
+
+def law(params: type = NoParameters, *, initial_state=None, kernel: str | None = None):
     """Mark a function as a law whose parameters are the frozen dataclass ``params``.
 
     ``initial_state(n_agents, params)``, if given, makes the law stateful:
     it is called as ``function(inputs, params, state)`` and returns
-    ``(u, v, w_max, new_state)``; it must not mutate the state it was given."""
+    ``(u, v, w_max, new_state)``; it must not mutate the state it was given.
+    ``kernel``, if given, names the law's compiled kernel ("package.module:name"); a
+    stateful law has none, and a kernel law's parameters are numbers (float, int, bool)."""
     if not (isinstance(params, type) and is_dataclass(params) and params.__dataclass_params__.frozen):
         raise TypeError(f"law({params!r}): the parameters must be a frozen dataclass")
     try:
@@ -159,9 +172,17 @@ def law(params: type = NoParameters, *, initial_state=None):
             raise TypeError(f"{params.__name__}.{f.name}: {why}")
     if initial_state is not None and not callable(initial_state):
         raise TypeError("initial_state must be callable: (n_agents, params) -> state")
+    if kernel is not None:
+        if not (isinstance(kernel, str) and kernel.count(":") == 1 and all(kernel.split(":"))):
+            raise TypeError(f"kernel={kernel!r}: expected a string \"package.module:name\"")
+        if initial_state is not None:
+            raise TypeError("a stateful law cannot declare a kernel: its state lives in Python between law steps")
+        for f in fields(params):
+            if hints[f.name] not in KERNEL_PARAMETER_TYPES:
+                raise TypeError(f"{params.__name__}.{f.name}: a kernel reads numbers only (float, int, bool), not {hints[f.name]}")
 
     def mark(function):
-        function.__law__ = LawDeclaration(params, initial_state)
+        function.__law__ = LawDeclaration(params, initial_state, kernel)
         return function
 
     return mark

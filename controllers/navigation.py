@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.angles import wrap_angle
+from controllers.angles import arctan2, wrap_angle
 from controllers.barrier import beta, beta_derivative
 from controllers.params import as_float_arrays, require
 
@@ -77,7 +77,7 @@ def navigation_potential(q, q_o, q_d, Kp, Rp_m):
 def target_heading(q, q_o, q_d, Kp, Rp_m):
     """theta_t = atan2 of -grad V (Eq. 5's target heading), radians CCW from east."""
     grad = navigation_gradient(q, q_o, q_d, Kp, Rp_m)
-    return np.arctan2(-grad[:, 1], -grad[:, 0])
+    return arctan2(-grad[:, 1], -grad[:, 0])
 
 
 def navigation_command(theta_rad, theta_t_rad, K_per_s, v_max_mps):

@@ -8,6 +8,8 @@ campaign: same seed, same numbers, bit for bit, and every agent draws from
 its own stream.
 """
 
+import math
+
 import numpy as np
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -30,6 +32,23 @@ def _hash(*coordinates):
         return h
 
 
+def _log_scalar(x):
+    return math.log(x)
+
+
+_LOG = []  # the ufunc, built on first use
+
+
+def log(x):
+    """The natural log as the C library computes it (numpy's SIMD np.log differs by an ulp on
+    some inputs on CPUs with AVX-512; see :func:`controllers.angles.arctan2`)."""
+    if not _LOG:
+        import numba
+
+        _LOG.append(numba.vectorize(["float64(float64)"], cache=True)(_log_scalar))
+    return _LOG[0](x)
+
+
 def uniform(*coordinates) -> np.ndarray:
     """Uniform in [0, 1), 53 bits, broadcast over the coordinate arrays."""
     return (_hash(*coordinates) >> np.uint64(11)).astype(np.float64) * 2.0**-53
@@ -39,4 +58,4 @@ def normal(*coordinates) -> np.ndarray:
     """Standard normal (Box-Muller on two hashed uniforms)."""
     u1 = 1.0 - uniform(0, *coordinates)  # (0, 1]: log is finite
     u2 = uniform(1, *coordinates)
-    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+    return np.sqrt(-2.0 * log(u1)) * np.cos(2.0 * np.pi * u2)

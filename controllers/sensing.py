@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers import noise
-from controllers.angles import wrap_angle
+from controllers.angles import arctan2, wrap_angle
 from controllers.params import as_float_arrays, per_agent, require
 
 
@@ -50,7 +50,7 @@ class Perception:
 def relative_geometry(position_m, theta_rad, radius_m, i, j):
     """Bearing of j in i's frame and surface distance for directed pairs (i, j)."""
     delta = position_m[j] - position_m[i]
-    bearing = wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - theta_rad[i])
+    bearing = wrap_angle(arctan2(delta[:, 1], delta[:, 0]) - theta_rad[i])
     radius = per_agent(np.asarray(radius_m, dtype=float), theta_rad.shape[0])
     distance = np.hypot(delta[:, 0], delta[:, 1]) - radius[i] - radius[j]
     return bearing, distance

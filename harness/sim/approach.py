@@ -22,9 +22,12 @@ AT_VMIN_MPS = 1e-9
 class ApproachLog:
     LIMITED, LAG, SPEED = 0.5, 0.25, 0.5
 
-    def __init__(self, n: int, limit_name: str, v_min_mps: np.ndarray):
+    def __init__(self, n: int, limit_name: str, v_min_mps: np.ndarray, compiled: bool = False):
+        """``compiled``: the sums kept by :func:`harness.sim.kernels.monitors.approach_interval`
+        (the same arrays, updated in place either way)."""
         self.limit_name = limit_name
-        self.v_min_mps = v_min_mps
+        self.compiled = compiled
+        self.v_min_mps = np.array(v_min_mps, dtype=float)
         # running sums per agent: ticks, limited ticks, |lag| x ticks, |realisable cmd| x ticks, at-Vmin ticks
         self.total = np.zeros((n, 5))
         self.before = self.total.copy()  # the sums as of the previous sample
@@ -34,10 +37,16 @@ class ApproachLog:
         """The interval since the last sample (a :class:`harness.sim.loop.Interval`)."""
         ticks = interval.ticks
         realisable = interval.u_applied_rad_s
+        if self.compiled:
+            from harness.sim.kernels.monitors import approach_interval
+
+            approach_interval(ticks, interval.obs.turn_rate_rad_s, realisable, interval.v_cmd_mps, interval.limited_ticks,
+                              self.v_min_mps, self.total, self.before)
+            return
         lag = np.abs(interval.obs.turn_rate_rad_s - realisable)
         at_vmin = interval.v_cmd_mps <= self.v_min_mps + AT_VMIN_MPS
-        self.before = self.total
-        self.total = self.total + np.stack(
+        self.before[:] = self.total
+        self.total += np.stack(
             (np.full(len(lag), ticks), interval.limited_ticks, lag * ticks, np.abs(realisable) * ticks, at_vmin * ticks), axis=1
         )
 

@@ -8,6 +8,11 @@ place a law is called; a stateful law's state lives here between law steps.
 A law is code from anywhere: it gets read-only views of the harness's arrays,
 and whatever it raises or returns that is not one number per agent ends the
 run with a failure report, as a NaN command does.
+
+A law that declares a compiled kernel (:mod:`controllers.kernels`) runs its
+whole law step as one compiled call (:mod:`harness.sim.kernels.law_step`)
+unless the run asks for the numpy specification (``compiled=False``); the two
+give the same commands bit for bit.
 """
 
 import collections
@@ -60,7 +65,8 @@ def read_only_perception(p: Perception) -> Perception:
 
 
 class Guidance:
-    def __init__(self, setup: RunSetup):
+    def __init__(self, setup: RunSetup, compiled: bool = False):
+        """``compiled``: run the law step compiled where the law has a kernel (else its numpy function)."""
         a = self.agents = setup.agents
         self.law_setup = setup.law  # the law as the run flies it; law_params are the law's own parameters
         law = setup.law.resolved
@@ -77,6 +83,50 @@ class Guidance:
         # only pairs this close can be sensed: Rs on the surface distance
         self.sense_range_m = setup.flown.sensing.Rs_m + 2.0 * float(a.radius_m.max())
         self.v_band_mps = read_only(a.v_min_mps), read_only(a.v_max_mps)  # what every law step hands the law
+        self.kernel = None
+        if compiled:
+            from harness.sim.kernels import law_kernel
+
+            self.kernel = law_kernel(law.declaration, self.law_params, a.n)
+        if compiled:
+            self._compiled_state(setup)
+
+    def _compiled_state(self, setup: RunSetup):
+        """The arrays the compiled stages read and write: per-agent parameters, the route's
+        leg ends (updated in place), the perceptions of the last latency + 1 steps."""
+        a, law, e = self.agents, setup.law, self.errors
+        n = a.n
+
+        def per(value):
+            return np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))  # a writable copy: the kernels' types
+
+        self.leg_ends = tuple(np.array(x, dtype=float) for x in self.leg_ends)
+        self.route_gains = (per(law.navigation.Kp), per(law.navigation.Rp_m))
+        self.sensor_arrays = (per(law.sensor.Rs_m), per(law.sensor.alpha_s_rad))
+        self.radius = per(a.radius_m)
+        self.band = (per(a.v_min_mps), per(a.v_max_mps), per(law.navigation.K_per_s))
+        self.error_values = (int(e.seed), float(e.range_noise_m), float(e.bearing_noise_rad), float(e.dropout_probability), bool(e.perfect))
+        self.waypoint_arrays = (
+            np.array(a.waypoints_m, dtype=float), np.array(a.n_waypoints, dtype=np.int64), np.array(a.start_m, dtype=float),
+            per(a.accept_radius_m),
+        )
+        self.leg = np.array(self.leg, dtype=np.int64)
+        self._newly = np.zeros(n, dtype=bool)
+        self.ring = self._ring(min(n * (n - 1), 64))
+
+    def _ring(self, capacity: int, keep=None):
+        """Perception buffers of ``capacity`` directed pairs per kept step (``keep``: the ring to copy)."""
+        slots = self.latency_steps + 1
+        ring = (
+            np.zeros((slots, capacity), dtype=np.int64), np.zeros((slots, capacity), dtype=np.int64),
+            np.zeros((slots, capacity)), np.zeros((slots, capacity)), np.zeros(slots, dtype=np.int64), np.zeros(2, dtype=np.int64),
+        )
+        if keep is not None:
+            width = keep[0].shape[1]
+            for new, old in zip(ring[:4], keep[:4]):
+                new[:, :width] = old
+            ring[4][:], ring[5][:] = keep[4], keep[5]
+        return ring
 
     def initial(self) -> Command:
         """What the agents fly before the first law step: straight at Vmax."""
@@ -86,6 +136,11 @@ class Guidance:
     def arrivals(self, q, active) -> np.ndarray:
         """Apply the acceptance rule; return the agents that reached their destination now."""
         a = self.agents
+        if self.kernel is not None:
+            from harness.sim.kernels.waypoints import arrivals
+
+            arrivals(q, self.leg, *self.waypoint_arrays, *self.leg_ends, active, self._newly)
+            return self._newly.copy()
         new_leg = advance_waypoints(q, self.leg, a.waypoints_m, a.n_waypoints, a.start_m, a.accept_radius_m, self.leg_ends)
         if not np.array_equal(new_leg, self.leg):
             self.leg = new_leg
@@ -97,6 +152,8 @@ class Guidance:
 
         Raises :class:`LawFailure` when the law commands an ``active`` agent (default: all) a
         NaN or infinite turn rate or speed."""
+        if self.kernel is not None:
+            return self._compiled_command(q, theta, pairs, step, active)
         i, j, dist = pairs
         near = dist <= self.sense_range_m  # cheap prefilter: only these can be sensed
         si, sj = i[near], j[near]
@@ -116,6 +173,29 @@ class Guidance:
         edge = np.zeros(self.agents.n, dtype=bool)
         edge[perceived.i[np.abs(perceived.bearing_rad) > np.pi / 2]] = True
         return Command(u, v, w_max, theta_t, wrap_angle(theta_t - theta), edge)
+
+    def _compiled_command(self, q, theta, pairs, step: int, active) -> Command:
+        """:meth:`command` as one compiled call (:func:`harness.sim.kernels.law_step.law_step`)."""
+        from harness.sim.kernels.law_step import CAPACITY_SHORT, law_step
+
+        n = self.agents.n
+        i, j, dist = (np.ascontiguousarray(x) for x in pairs)
+        i, j = i.astype(np.int64, copy=False), j.astype(np.int64, copy=False)
+        if 2 * len(i) > self.ring[0].shape[1]:
+            self.ring = self._ring(max(2 * len(i), 2 * self.ring[0].shape[1]), keep=self.ring)
+        out = (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=bool))
+        flying = np.ones(n, dtype=bool) if active is None else np.ascontiguousarray(active, dtype=bool)
+        k = law_step(
+            self.kernel.function, (np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(theta, dtype=float), self.radius),
+            (*self.leg_ends, *self.route_gains), (i, j, np.ascontiguousarray(dist, dtype=float)), len(i), float(self.sense_range_m),
+            self.sensor_arrays, self.error_values, step, self.ring, (*self.band, self.kernel.params),
+            (step / self.law_hz, 1.0 / self.law_hz), flying, out,
+        )
+        assert k != CAPACITY_SHORT  # the ring was grown above
+        u, v, w_max, theta_t, heading_error, edge = out
+        if k >= 0:
+            raise LawFailure(k, f"law {self.law_name} commanded a non-finite turn rate or speed (u = {u[k]}, v = {v[k]})")
+        return Command(u, v, w_max, theta_t, heading_error, edge)
 
     def _fail(self, active, cause: str) -> LawFailure:
         """A failure of the law step as a whole, reported against the first agent still flying."""

@@ -9,11 +9,17 @@ time ``tick / tick_rate``, never accumulated):
      airspace; when none is left, the run ends;
   4. sensing and the law give the (u, v) command; the world applies its
      envelope to it, once, and holds it;
-  5. the recorder samples and the time series takes its rows; the world
-     advances to the next law step (the 6-DOF world runs its autopilot at
-     its own rate and every FDM each tick).
+  5. the time series takes its rows (a recorder reads them in blocks, and
+     samples between law steps when it records faster); the world advances
+     to the next law step (the 6-DOF world runs its autopilot at its own rate
+     and every FDM each tick).
 The state at the end of the duration is observed too, so samples cover it; a
 failing step's state is a row of the time series (without a command).
+
+The stages run compiled where they can (:mod:`harness.sim.kernels`; a law
+with a kernel), and a dense unicycle run flies this loop as one compiled call
+(:mod:`harness.sim.compiled_loop`); ``HARNESS_KERNELS=numpy`` flies the numpy
+specification. All three give the same numbers bit for bit.
 """
 
 import math
@@ -86,7 +92,7 @@ class NullRecorder:
     def sample(self, tick, obs, active, command):
         pass
 
-    def events(self, tick, separation, limited):
+    def events(self, tick, separation):
         separation.events.clear()
 
     def arrived(self, tick, newly):
@@ -125,29 +131,36 @@ def reversal_threshold_rad_s(setup: RunSetup):
 def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bool = False, series=None) -> WorldRun:
     """Fly the run's scenario in one world (``kind``: "unicycle" or "6dof").
 
-    A ``recorder`` (:class:`harness.recording.world.WorldRecorder`) gets a
-    sample every ``recorder.every_ticks`` ticks and the run's events; a
-    ``series`` sink (:mod:`harness.results.timeseries`) gets this world's
-    rows of the time series, one per agent and law step."""
+    A ``recorder`` (:class:`harness.recording.world.WorldRecorder`) gets the
+    time series' blocks (law-rate samples), a sample every ``recorder.every_ticks``
+    ticks between law steps when it records faster than the law, and the run's
+    events; a ``series`` sink (:mod:`harness.results.timeseries`) gets this
+    world's rows of the time series, one per agent and law step."""
     if kind not in WORLDS:
         raise ValueError(f"world {kind!r}: expected one of {', '.join(WORLDS)}")
+    from harness.sim import kernels
+
+    path = kernels.path()
+    compiled = path != "numpy"
     rates, a = setup.rates, setup.agents
     step_ticks = rates.law_every_ticks  # samples at the law rate; worlds step finer in between
+    records = recorder is not None
     recorder = recorder or NullRecorder(step_ticks)
     history = Trace() if trace else NoTrace()
-    rows = NoSeries() if series is None else SeriesCollector(setup, kind, series)
-    agents = AgentMonitor(a.n, rates.law_hz, setup.flown.blocked, reversal_threshold_rad_s(setup))
+    consumers = (recorder.block,) if hasattr(recorder, "block") else ()
+    rows = SeriesCollector(setup, kind, series, consumers) if series is not None or records else NoSeries()
+    agents = AgentMonitor(a.n, rates.law_hz, setup.flown.blocked, reversal_threshold_rad_s(setup), compiled=compiled)
     try:
-        world = make_world(setup, kind)
+        world = make_world(setup, kind, compiled)
     except SetupError as exc:
         failure = Failure(exc.agent, 0.0, exc.cause)
         recorder.failed(0, failure)
         separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz)
         return WorldRun(kind, setup, separation, agents, None, failure, 0, "failure", history if trace else None)
-    approach = ApproachLog(a.n, world.limit_name, a.v_min_mps)
+    approach = ApproachLog(a.n, world.limit_name, a.v_min_mps, compiled=compiled)
     separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz, approach_m=setup.approach_m, approach_log=approach)
     world_metrics = world.monitor(setup)
-    guidance = Guidance(setup)
+    guidance = Guidance(setup, compiled=compiled)
     finder = NeighbourFinder(a.n)
     # Dense fleets observe every pair (true minimum separations even for far
     # pairs); large fleets only pairs that could sense each other.
@@ -157,6 +170,11 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     failure, previous, ended_by = None, None, "duration"
     report_every_ticks = max(step_ticks, (rates.duration_ticks // 100) // step_ticks * step_ticks)
     started = time.perf_counter()
+
+    if path == "compiled" and compiled_eligible(kind, guidance, a.n, trace, recorder, step_ticks):
+        failure, ended_by, ended_tick = compiled_run(setup, world, guidance, agents, approach, separation, rows, recorder, progress, report_every_ticks)
+        loop_wall_s = time.perf_counter() - started
+        return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, None, loop_wall_s)
 
     for tick in rates.law_ticks():
         obs = world.observe()
@@ -184,8 +202,6 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         flying, observed = active, pairs  # the step's rows read the fleet as the separation monitor saw it
         if tick == rates.duration_ticks:
             rows.add(tick, obs, flying, observed, limited=(world.limited_ticks > 0) & flying)
-            if tick % recorder.every_ticks == 0:
-                recorder.sample(tick, obs, active, command)
             break
         newly = guidance.arrivals(obs.position_m, active)
         if newly.any():
@@ -195,8 +211,6 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
             if not active.any():  # everyone has left the airspace: nothing left to observe
                 ended_by = "all arrived"
                 rows.add(tick, obs, flying, observed, limited=(world.limited_ticks > 0) & flying)
-                if tick % recorder.every_ticks == 0:
-                    recorder.sample(tick, obs, active, command)
                 break
             pairs = finder.pairs(obs.position_m, active, pair_range_m)
         try:
@@ -212,9 +226,7 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         world.command(command.u_rad_s, command.v_mps)
         limited = (world.limited_ticks > 0) & active
         rows.add(tick, obs, flying, observed, command, world.u_applied, limited)
-        recorder.events(tick, separation, limited)
-        if tick % recorder.every_ticks == 0:
-            recorder.sample(tick, obs, active, command)
+        recorder.events(tick, separation)
         if recorder.every_ticks < step_ticks:
             held = (active, command)  # the recorder copies what it keeps
             world.advance(step_ticks, on_sample=lambda o: recorder.sample(o.tick, o, *held), sample_every_ticks=recorder.every_ticks)
@@ -223,11 +235,28 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         if progress is not None and tick % report_every_ticks == 0:
             progress(tick / rates.duration_ticks)
     loop_wall_s = time.perf_counter() - started
+    ended_tick = previous.tick if previous is not None else 0
+    return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, history if trace else None, loop_wall_s)
+
+
+def _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, trace, loop_wall_s) -> WorldRun:
+    """Close the monitors, the series and the recorder; the world's run."""
     separation.finish()
     agents.finish()
     rows.finish()
     world_metrics.finish()
-    recorder.events(previous.tick if previous is not None else 0, separation, np.zeros(a.n, dtype=bool))
+    recorder.events(ended_tick, separation)
     recorder.finish()
-    ended_tick = previous.tick if previous is not None else 0
-    return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, history if trace else None, loop_wall_s)
+    return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, trace, loop_wall_s)
+
+
+def compiled_eligible(kind, guidance, n_agents, trace, recorder, step_ticks) -> bool:
+    from harness.sim.compiled_loop import eligible
+
+    return eligible(kind, guidance, n_agents, trace, recorder, step_ticks)
+
+
+def compiled_run(*args):
+    from harness.sim.compiled_loop import run
+
+    return run(*args)

@@ -37,7 +37,7 @@ class StepBlock:
 class NoSeries:
     """What a run without a time series is handed, so the loop has no branches."""
 
-    def add(self, *args):
+    def add(self, *args, **kwargs):
         pass
 
     def finish(self):
@@ -104,6 +104,10 @@ class SeriesCollector:
     def finish(self):
         if self.k:
             self._flush()
+
+    def flush(self):
+        """Hand the rows buffered so far on (the compiled loop writes the block arrays itself)."""
+        self._flush()
 
     def _flush(self):
         k, n, v = self.k, self.n, self.values

@@ -15,7 +15,7 @@ import numpy as np
 
 from aircraft.geodesy import LocalFrame
 from aircraft.jsbsim_fleet import JSBSimFleet
-from aircraft.unicycle import UnicycleLimits, UnicyclePlant, apply_limits
+from aircraft.unicycle import UnicycleLimits, UnicyclePlant, UnicycleState, apply_limits
 from controllers.autopilot import AutopilotGains
 from controllers.envelope import clip_turn_rate, guarded_airspeed, turn_rate_limit_rad_s
 from harness.sim.inner_loop import InnerLoopMonitor, NoWorldMetrics
@@ -38,13 +38,18 @@ class Observation:
 
 
 class UnicycleWorld:
-    """The paper's Eq. 1 for every agent, within its envelope."""
+    """The paper's Eq. 1 for every agent, within its envelope.
+
+    ``compiled``: the envelope and the ticks between law steps run as the kernels of
+    :mod:`harness.sim.kernels.plant` (bit-identical to the numpy plant), except when
+    a recorder samples between law steps."""
 
     kind = "unicycle"
     limit_name = "turn-rate limit"
 
-    def __init__(self, setup: RunSetup):
+    def __init__(self, setup: RunSetup, compiled: bool = False):
         a = setup.agents
+        self.compiled = compiled
         self.limits = UnicycleLimits(
             v_min_mps=a.v_min_mps, v_max_mps=a.v_max_mps, turn_rate_max_rad_s=a.turn_rate_max_rad_s, lateral_accel_max_mps2=a.lateral_accel_max_mps2
         )
@@ -53,6 +58,9 @@ class UnicycleWorld:
         self.turn_rate_limit_rad_s = np.full(a.n, np.inf)
         self._limited = np.zeros(a.n, dtype=bool)
         self.limited_ticks = np.zeros(a.n, dtype=np.int64)
+        # the envelope per agent, as the kernels read it
+        self.envelope_arrays = tuple(np.array(np.broadcast_to(x, (a.n,)), dtype=float) for x in (
+            self.limits.v_min_mps, self.limits.v_max_mps, self.limits.turn_rate_max_rad_s, self.limits.lateral_accel_max_mps2))
 
     def monitor(self, setup: RunSetup):
         return NoWorldMetrics()
@@ -63,10 +71,28 @@ class UnicycleWorld:
 
     def command(self, u_rad_s, v_mps):
         """The envelope, once: the speed into its band, the turn rate within the limit at that speed."""
+        if self.compiled:
+            from harness.sim.kernels.plant import envelope
+
+            n = len(self.u_applied)
+            self.u_applied, self.v_applied, self.turn_rate_limit_rad_s = np.empty(n), np.empty(n), np.empty(n)
+            self._limited = np.empty(n, dtype=bool)
+            envelope(np.ascontiguousarray(u_rad_s, dtype=float), np.ascontiguousarray(v_mps, dtype=float), *self.envelope_arrays,
+                     self.u_applied, self.v_applied, self._limited, self.turn_rate_limit_rad_s)
+            return
         self.u_applied, self.v_applied, self._limited, self.turn_rate_limit_rad_s = apply_limits(u_rad_s, v_mps, self.limits)
 
     def advance(self, n_ticks: int, on_sample=None, sample_every_ticks: int = 0):
         """Step ``n_ticks``; ``on_sample(observation)`` every ``sample_every_ticks`` ticks in between."""
+        if self.compiled and on_sample is None:
+            from harness.sim.kernels.plant import ticks
+
+            s = self.plant.state
+            position, theta, speed, turn_rate = s.position_m.copy(), s.theta_rad.copy(), s.speed_mps.copy(), s.turn_rate_rad_s.copy()
+            self.limited_ticks = np.empty(len(theta), dtype=np.int64)
+            ticks(n_ticks, self.plant.dt_s, self.u_applied, self.v_applied, position, theta, speed, turn_rate, self._limited, self.limited_ticks)
+            self.plant.state = UnicycleState(s.tick + n_ticks, position, theta, speed, turn_rate)
+            return
         for step in range(1, n_ticks + 1):
             self.plant.step(self.u_applied, self.v_applied)  # within the envelope already: the plant's own clip changes nothing
             if on_sample is not None and step < n_ticks and self.plant.state.tick % sample_every_ticks == 0:
@@ -198,6 +224,7 @@ class SixDofWorld:
         return None
 
 
-def make_world(setup: RunSetup, kind: str):
-    """The world of ``kind`` for the run; a 6-DOF world may raise SetupError (failed trim)."""
-    return UnicycleWorld(setup) if kind == "unicycle" else SixDofWorld(setup)
+def make_world(setup: RunSetup, kind: str, compiled: bool = False):
+    """The world of ``kind`` for the run; a 6-DOF world may raise SetupError (failed trim).
+    ``compiled``: the unicycle world's plant compiled."""
+    return UnicycleWorld(setup, compiled) if kind == "unicycle" else SixDofWorld(setup)
