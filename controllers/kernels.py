@@ -20,7 +20,6 @@ parameters in their dataclass's field order, one row each, per agent. It
 writes the three outputs for every agent and returns nothing.
 """
 
-import math
 
 import numba
 import numpy as np

@@ -23,7 +23,7 @@ from harness.results.build import build_summary
 from harness.results.records import to_json
 from harness.results.timeseries import MemorySink
 from harness.sim import compiled_loop, kernels
-from harness.sim.loop import NullRecorder, simulate
+from harness.sim.loop import simulate
 from harness.sim.setup import prepare_run
 
 from conftest import SCENARIOS

@@ -18,13 +18,13 @@ from controllers import deconfliction, kernels, noise
 from controllers.angles import arctan2, wrap_angle
 from controllers.lawkit import LawInputs, law
 from controllers.navigation import target_heading
-from controllers.sensing import Perception, SensorErrors, SensorParams, degrade, sense
+from controllers.sensing import Perception, SensorErrors, SensorParams
 from controllers.waypoints import advance_waypoints, current_leg
 from harness.sim import approach as approach_module
 from harness.sim.agents import AgentMonitor
 from harness.sim.approach import ApproachLog
 from harness.sim.guidance import Guidance, LawFailure
-from harness.sim.kernels import kernel_params, law_kernel
+from harness.sim.kernels import kernel_params
 from harness.sim.kernels import monitors as monitor_kernels
 from harness.sim.kernels import plant as plant_kernels
 from harness.sim.kernels import waypoints as waypoint_kernels

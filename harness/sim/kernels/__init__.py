@@ -40,7 +40,7 @@ class LawKernel:
     compiled and cached once for every law) and its parameters as a (P, N) array."""
 
     def __init__(self, dispatcher, params: np.ndarray):
-        from numba.core.types import WrapperAddressProtocol  # noqa: F401 - numba is loaded by the kernel already
+        # numba's own conversion of a dispatcher to a first-class function's address (numba 0.68)
         from numba.experimental.function_type import _get_wrapper_address
 
         from controllers.kernels import SIGNATURE
