@@ -9,11 +9,17 @@ time ``tick / tick_rate``, never accumulated):
      airspace; when none is left, the run ends;
   4. sensing and the law give the (u, v) command; the world applies its
      envelope to it, once, and holds it;
-  5. the time series (and, through its blocks, the recorder) takes its rows; the world
-     advances to the next law step (the 6-DOF world runs its autopilot at
-     its own rate and every FDM each tick).
+  5. the time series takes its rows (a recorder reads them in blocks, and
+     samples between law steps when it records faster); the world advances
+     to the next law step (the 6-DOF world runs its autopilot at its own rate
+     and every FDM each tick).
 The state at the end of the duration is observed too, so samples cover it; a
 failing step's state is a row of the time series (without a command).
+
+The stages run compiled where they can (:mod:`harness.sim.kernels`; a law
+with a kernel), and a dense unicycle run flies this loop as one compiled call
+(:mod:`harness.sim.compiled_loop`); ``HARNESS_KERNELS=numpy`` flies the numpy
+specification. All three give the same numbers bit for bit.
 """
 
 import math
@@ -126,31 +132,35 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     """Fly the run's scenario in one world (``kind``: "unicycle" or "6dof").
 
     A ``recorder`` (:class:`harness.recording.world.WorldRecorder`) gets the
-    time series' blocks of law steps, the samples between law steps when
-    ``recorder.every_ticks`` is finer, and the run's events; a
-    ``series`` sink (:mod:`harness.results.timeseries`) gets this world's
-    rows of the time series, one per agent and law step."""
+    time series' blocks (law-rate samples), a sample every ``recorder.every_ticks``
+    ticks between law steps when it records faster than the law, and the run's
+    events; a ``series`` sink (:mod:`harness.results.timeseries`) gets this
+    world's rows of the time series, one per agent and law step."""
     if kind not in WORLDS:
         raise ValueError(f"world {kind!r}: expected one of {', '.join(WORLDS)}")
+    from harness.sim import kernels
+
+    path = kernels.path()
+    compiled = path != "numpy"
     rates, a = setup.rates, setup.agents
     step_ticks = rates.law_every_ticks  # samples at the law rate; worlds step finer in between
-    recording = recorder is not None
+    records = recorder is not None
     recorder = recorder or NullRecorder(step_ticks)
     history = Trace() if trace else NoTrace()
-    # the recorder takes its law-step samples from the collector's blocks
-    rows = SeriesCollector(setup, kind, series, consumers=(recorder.block,) if recording else ()) if series is not None or recording else NoSeries()
-    agents = AgentMonitor(a.n, rates.law_hz, setup.flown.blocked, reversal_threshold_rad_s(setup))
+    consumers = (recorder.block,) if hasattr(recorder, "block") else ()
+    rows = SeriesCollector(setup, kind, series, consumers) if series is not None or records else NoSeries()
+    agents = AgentMonitor(a.n, rates.law_hz, setup.flown.blocked, reversal_threshold_rad_s(setup), compiled=compiled)
     try:
-        world = make_world(setup, kind)
+        world = make_world(setup, kind, compiled)
     except SetupError as exc:
         failure = Failure(exc.agent, 0.0, exc.cause)
         recorder.failed(0, failure)
         separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz)
         return WorldRun(kind, setup, separation, agents, None, failure, 0, "failure", history if trace else None)
-    approach = ApproachLog(a.n, world.limit_name, a.v_min_mps)
+    approach = ApproachLog(a.n, world.limit_name, a.v_min_mps, compiled=compiled)
     separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz, approach_m=setup.approach_m, approach_log=approach)
     world_metrics = world.monitor(setup)
-    guidance = Guidance(setup)
+    guidance = Guidance(setup, compiled=compiled)
     finder = NeighbourFinder(a.n)
     # Dense fleets observe every pair (true minimum separations even for far
     # pairs); large fleets only pairs that could sense each other.
@@ -162,6 +172,11 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     started = time.perf_counter()
 
     try:
+        if path == "compiled" and compiled_eligible(kind, guidance, a.n, trace, recorder, step_ticks):
+            failure, ended_by, ended_tick = compiled_run(setup, world, guidance, agents, approach, separation, rows, recorder, progress, report_every_ticks)
+            loop_wall_s = time.perf_counter() - started
+            return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, None, loop_wall_s)
+
         for tick in rates.law_ticks():
             obs = world.observe()
             diverged = world.failure(obs)
@@ -224,11 +239,28 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         rows.finish()  # a run cut short: the steps flown so far still reach the recorder
         raise
     loop_wall_s = time.perf_counter() - started
+    ended_tick = previous.tick if previous is not None else 0
+    return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, history if trace else None, loop_wall_s)
+
+
+def _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, trace, loop_wall_s) -> WorldRun:
+    """Close the monitors, the series and the recorder; the world's run."""
     separation.finish()
     agents.finish()
     rows.finish()
     world_metrics.finish()
-    recorder.events(previous.tick if previous is not None else 0, separation)
+    recorder.events(ended_tick, separation)
     recorder.finish()
-    ended_tick = previous.tick if previous is not None else 0
-    return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, history if trace else None, loop_wall_s)
+    return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, trace, loop_wall_s)
+
+
+def compiled_eligible(kind, guidance, n_agents, trace, recorder, step_ticks) -> bool:
+    from harness.sim.compiled_loop import eligible
+
+    return eligible(kind, guidance, n_agents, trace, recorder, step_ticks)
+
+
+def compiled_run(*args):
+    from harness.sim.compiled_loop import run
+
+    return run(*args)

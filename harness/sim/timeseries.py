@@ -105,6 +105,10 @@ class SeriesCollector:
         if self.k:
             self._flush()
 
+    def flush(self):
+        """Hand the rows buffered so far on (the compiled loop writes the block arrays itself)."""
+        self._flush()
+
     def _flush(self):
         k, n, v = self.k, self.n, self.values
         if self.consumers:
