@@ -42,6 +42,7 @@ UNICYCLE_DURATION_S = {2: 200.0, 10: 100.0, 100: 20.0, 1000: 5.0, 5000: 2.0}
 UNICYCLE_TARGETS = {2: 2e5, 10: 2e5, 1000: 7e5, 5000: 5e5}
 PEAK_MEMORY_TARGET_MIB = {5000: 300.0}
 SCALING_MIN_N = 100  # the exponent is fitted over the sizes from here up
+STAGE_STEPS = 300  # law steps the per-stage split times, at most (the numpy path is slow at thousands)
 
 RECORD_OVERHEAD_TARGET = 0.10  # recorded / not - 1, CPU
 RECORD_SIZE_TARGET_MIB = 1.0  # per agent-minute
@@ -169,11 +170,11 @@ def unicycle_child(n: int, duration_s: float, repeats: int, seed: int = 1) -> di
         "recorded_peak_rss_mib": rss_mib(),
         "stages": None,
     }
-    try:
-        from harness.sim.profile import stage_times
-    except ImportError:
-        return result
-    result["stages"] = stage_times(setup, result["law_steps"])
+    from harness.sim.profile import stage_times
+
+    steps = min(result["law_steps"], STAGE_STEPS)
+    result["stage_steps"] = steps
+    result["stages"] = {"numpy": stage_times(setup, steps, compiled=False), "compiled": stage_times(setup, steps, compiled=True)}
     return result
 
 
@@ -229,6 +230,8 @@ def bench_unicycle(sizes=None, duration_s: float | None = None, repeats: int = 3
     for line in text_table(headers, rows):
         out("  " + line)
     out("  (the 2-agent target is 1e5 law steps per second: 2e5 agent-law-steps)")
+    from harness.sim.profile import STAGES
+
     fit = scaling_exponent(results)
     if fit is None:
         out(f"scaling exponent: not fitted (needs two sizes >= {SCALING_MIN_N})")
@@ -237,13 +240,16 @@ def bench_unicycle(sizes=None, duration_s: float | None = None, repeats: int = 3
     for r in results:
         if "refused" in r:
             continue
-        if r["stages"] is None:
-            out(f"per-stage split ({r['n']} agents): not available")
-            continue
-        total = sum(r["stages"].values()) or 1.0
-        out(f"per-stage split ({r['n']} agents, {r['law_steps']} law steps): CPU us per law step, share")
-        for stage, seconds in r["stages"].items():
-            out(f"  {stage:<20} {seconds / r['law_steps'] * 1e6:10.2f}  {seconds / total * 100:5.1f} %")
+        spec, compiled = r["stages"]["numpy"], r["stages"]["compiled"]
+        out(f"per-stage split ({r['n']} agents, first {r['stage_steps']} law steps): CPU us per law step, "
+            "the numpy specification | the generic loop's compiled stages (HARNESS_KERNELS=numpy | step)")
+        for stage in STAGES:
+            if stage not in spec and stage not in compiled:
+                continue
+            cells = [f"{t[stage] * 1e6:10.2f}" if stage in t else f"{'-':>10}" for t in (spec, compiled)]
+            out(f"  {stage:<20} {cells[0]} | {cells[1]}")
+        out(f"  {'total':<20} {spec['total'] * 1e6:10.2f} | {compiled['total'] * 1e6:10.2f}")
+        out(f"  {'compiled loop':<20} {compiled['compiled loop'] * 1e6:10.2f}   (the whole law step as one compiled call; the default for dense unicycle runs)")
     return results
 
 
@@ -312,12 +318,15 @@ def world_seconds(setup, io: bool) -> Clock:
 
 
 def harness_seconds(setup) -> Clock:
+    """The harness's loop (law, monitors, the world under its commands), without the fleet's
+    model load and trim, which the other columns exclude too."""
     from harness.sim.loop import simulate
 
-    with Clock() as clock:
-        result = simulate(setup, "6dof")
+    result = simulate(setup, "6dof")
     if result.failure is not None:
         raise RuntimeError(f"benchmark run failed: {result.failure}")
+    clock = Clock()
+    clock.wall_s, clock.cpu_s = result.loop_wall_s, result.loop_cpu_s
     return clock
 
 

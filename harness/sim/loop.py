@@ -119,6 +119,7 @@ class WorldRun:
     ended_by: str
     trace: Trace | None
     loop_wall_s: float = 0.0  # wall time of the loop alone (benchmarks; never in a summary)
+    loop_cpu_s: float = 0.0  # CPU time of this process over the loop alone (benchmarks)
 
 
 def reversal_threshold_rad_s(setup: RunSetup):
@@ -169,13 +170,13 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     command = guidance.initial()
     failure, previous, ended_by = None, None, "duration"
     report_every_ticks = max(step_ticks, (rates.duration_ticks // 100) // step_ticks * step_ticks)
-    started = time.perf_counter()
+    started, started_cpu = time.perf_counter(), time.process_time()
 
     try:
         if path == "compiled" and compiled_eligible(kind, guidance, a.n, trace, recorder, step_ticks):
             failure, ended_by, ended_tick = compiled_run(setup, world, guidance, agents, approach, separation, rows, recorder, progress, report_every_ticks)
-            loop_wall_s = time.perf_counter() - started
-            return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, None, loop_wall_s)
+            loop_s = time.perf_counter() - started, time.process_time() - started_cpu
+            return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, None, loop_s)
 
         for tick in rates.law_ticks():
             obs = world.observe()
@@ -238,12 +239,12 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     except BaseException:
         rows.finish()  # a run cut short: the steps flown so far still reach the recorder
         raise
-    loop_wall_s = time.perf_counter() - started
+    loop_s = time.perf_counter() - started, time.process_time() - started_cpu
     ended_tick = previous.tick if previous is not None else 0
-    return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, history if trace else None, loop_wall_s)
+    return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, history if trace else None, loop_s)
 
 
-def _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, trace, loop_wall_s) -> WorldRun:
+def _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, trace, loop_s) -> WorldRun:
     """Close the monitors, the series and the recorder; the world's run."""
     separation.finish()
     agents.finish()
@@ -251,7 +252,7 @@ def _finish(kind, setup, separation, agents, world_metrics, rows, recorder, fail
     world_metrics.finish()
     recorder.events(ended_tick, separation)
     recorder.finish()
-    return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, trace, loop_wall_s)
+    return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, trace, *loop_s)
 
 
 def compiled_eligible(kind, guidance, n_agents, trace, recorder, step_ticks) -> bool:
