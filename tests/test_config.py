@@ -61,7 +61,7 @@ def test_a_hundred_thousand_agents_are_refused_with_the_estimate(tmp_path):
     path.write_text(f'name = "crowd"\n[simulation]\nduration_s = 10.0\n{agents}')
     started = time.monotonic()
     code, _, err = cli("check", path)
-    assert code == 2 and "at most 5000 agents" in err and "445 GB for 100000 agents" in err
+    assert code == 2 and "at most 20000 agents" in err and "1.2 GB for 100000 agents" in err
     assert time.monotonic() - started < 30.0  # refused from the count, before anything is built per agent
 
 

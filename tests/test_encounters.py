@@ -107,3 +107,58 @@ def test_latency_delays_the_avoidance():
         return trace.tick[k] / run.setup.rates.tick_hz
 
     assert first_avoidance_s(1.0) - first_avoidance_s(0.0) == pytest.approx(1.0, abs=1e-9)  # whole ticks over the rate: rounding only
+
+
+# -- large fleets -------------------------------------------------------------
+
+def _placed_by_every_pair(seed, n_agents, arena_m, radius_m=1.0, min_start_gap_m=4.0):
+    """The placement rule, as the specification: each draw kept if no start already kept is
+    closer than the minimum centre distance, every pair compared (O(N^2))."""
+    rng = np.random.default_rng(seed)
+    starts = []
+    min_centre_m = min_start_gap_m + 2.0 * radius_m
+    while len(starts) < n_agents:
+        p = rng.uniform(-arena_m / 2, arena_m / 2, size=2)
+        if all(np.hypot(*(p - s)) >= min_centre_m for s in starts):
+            starts.append(p)
+    return [[round(float(s[0]), 3), round(float(s[1]), 3)] for s in starts]
+
+
+@pytest.mark.parametrize("seed, n_agents, arena_m", [(1, 6, 60.0), (7, 40, 60.0), (3, 300, 200.0), (11, 100, 90.0)])
+def test_random_airspace_places_what_comparing_every_pair_places(seed, n_agents, arena_m):
+    from harness.config.encounters import random_airspace
+
+    agents = random_airspace(seed, n_agents, arena_m=arena_m)["agents"]
+    assert [a["start_m"] for a in agents] == _placed_by_every_pair(seed, n_agents, arena_m)  # exactly: same draws, same test
+
+
+def test_encounters_of_thousands_of_agents_are_generated():
+    from harness.config.encounters import MAX_ENCOUNTER_AGENTS, Encounter, closest_gap_within, generate_agents, random_airspace
+
+    n = MAX_ENCOUNTER_AGENTS
+    problems = []
+    circle = generate_agents(Encounter(kind="circle", n_agents=n, distance_m=10_000.0), 1, 1.0, 0.8, 1.0, problems)
+    assert problems == [] and len(circle) == n  # 3.1 m between neighbours: no start touches another
+    start = np.array([a["start_m"] for a in circle])
+    assert np.linalg.norm(start, axis=1) == pytest.approx(np.full(n, 10_000.0))
+    generate_agents(Encounter(kind="circle", n_agents=n, distance_m=40.0), 1, 1.0, 0.8, 1.0, problems)
+    assert [p.key for p in problems] == ["encounter.n_agents"] and "apart" in problems[0].expected  # 1.3 cm apart
+    airspace = np.array([a["start_m"] for a in random_airspace(1, 5000, arena_m=1434.0)["agents"]])  # the benchmark's density
+    assert len(airspace) == 5000 and np.abs(airspace).max() <= 717.0
+    assert closest_gap_within(airspace, 5.999) is None  # 6 m between centres, less the starts' rounding to 1 mm
+    with pytest.raises(ConfigError) as err:
+        _encounter(kind="circle", n_agents=n + 1)
+    assert err.value.problems[0].key == "encounter.n_agents" and str(n) in err.value.problems[0].expected
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_closest_gap_is_the_smallest_of_all_pairs(seed):
+    from harness.config.encounters import closest_gap_within
+
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(0, 100, (400, 2))
+    points[:10, 0] = points[0, 0]  # ties in x
+    gaps = np.linalg.norm(points[:, None] - points[None], axis=2)[np.triu_indices(len(points), k=1)]
+    for limit in (0.5, 2.0, 10.0, 200.0):
+        expected = gaps.min() if gaps.min() < limit else None
+        assert closest_gap_within(points, limit) == expected  # exactly: the same arithmetic on the same pairs

@@ -101,3 +101,77 @@ def test_pair_numbers_map_back_to_their_agents():
     n = 10**6  # a fleet far larger than any run, where a floating-point square root would slip
     for i, j in ((0, 1), (0, n - 1), (n - 2, n - 1), (123456, 654321)):
         assert pair_of(pair_index(i, j, n), n) == (i, j)
+
+
+# -- the sparse monitor (large fleets) ---------------------------------------
+
+def _wander(n, samples, seed, spread_m=60.0):
+    """Random walks of ``n`` agents: many approaches, intrusions, and pairs that come and go."""
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(-spread_m, spread_m, (n, 2))
+    drift = rng.normal(0.0, 0.3, (n, 2))
+    return start[None] + np.cumsum(rng.normal(0.0, 0.2, (samples, n, 2)) + drift[None], axis=0)
+
+
+def _fly_candidates(monitor, positions, range_m):
+    """Observe the candidate pairs within ``range_m`` (as the loop does for large fleets), with
+    agents dropping out and back in; the events of every sample, in order."""
+    n = positions.shape[1]
+    finder = NeighbourFinder(n)
+    events = []
+    for k in range(1, len(positions)):
+        active = np.ones(n, dtype=bool)
+        active[k % 7::37] = False  # a pair with an inactive agent is not observed
+        i, j, _ = finder.pairs(positions[k], active, range_m)
+        q3 = np.column_stack((positions[k], np.full(n, float(k))))
+        monitor.observe(k * TICKS, TICKS, i, j, positions[k - 1], positions[k], q3, q3)
+        events += monitor.events
+        monitor.events.clear()
+    monitor.finish()
+    return events + monitor.events
+
+
+@pytest.mark.parametrize("range_m", [1.5, 3.0, 10.0])
+def test_the_sparse_monitor_gives_what_the_dense_one_gives(range_m):
+    # range 1.5 m is inside the contact distance (2 m) and Ra (2 m): approaches and intrusions
+    # go on while their pair drops out of the candidates, and must end as the dense sweep ends them
+    n = 120
+    positions = _wander(n, 250, seed=5)
+    ids = [f"a{k}" for k in range(n)]
+    runs = {}
+    for dense in (True, False):
+        log = ApproachLog(n, "turn-rate limit", np.full(n, 0.8))
+        monitor = SeparationMonitor(ids, np.ones(n), tick_rate_hz=120, approach_m=2.0, approach_log=log, dense=dense)
+        runs[dense] = (monitor, _fly_candidates(monitor, positions, range_m))
+    (dense, dense_events), (sparse, sparse_events) = runs[True], runs[False]
+    assert sparse.pair_records() == dense.pair_records()  # every figure, exactly
+    assert sparse.intrusions == dense.intrusions  # the same episodes, diagnoses, in the same order
+    assert sparse_events == dense_events
+    assert len(dense.intrusions) > 100  # not vacuous
+    # state only for the pairs ever observed, far fewer than all
+    assert sparse._n_slots == len(dense.pair_records()) < n * (n - 1) // 2 / 4
+
+
+def test_the_slot_table_grows_and_keeps_every_pair():
+    n = 400
+    positions = _wander(n, 40, seed=2, spread_m=30.0)
+    monitor = SeparationMonitor([str(k) for k in range(n)], np.full(n, 0.5), tick_rate_hz=120, dense=False)
+    first = monitor._slot_key.shape[0]
+    _fly_candidates(monitor, positions, 8.0)
+    assert monitor._n_slots > first  # it doubled at least once
+    keys = monitor._slot_key[: monitor._n_slots]
+    assert len(np.unique(keys)) == len(keys)  # one slot per pair
+    for s in range(0, monitor._n_slots, 97):  # and each pair finds its own slot again
+        assert monitor._slot(int(keys[s])) == s
+    assert monitor._slot(int(np.setdiff1d(np.arange(n * (n - 1) // 2), keys)[0])) == -1  # a pair never seen has none
+
+
+def test_large_fleets_are_sparse_by_default():
+    from harness.sim.separation import DENSE_MONITOR_MAX_AGENTS
+
+    small = SeparationMonitor([str(k) for k in range(DENSE_MONITOR_MAX_AGENTS)], np.ones(DENSE_MONITOR_MAX_AGENTS), 120)
+    large = SeparationMonitor([str(k) for k in range(5000)], np.ones(5000), 120)
+    assert small.dense and not large.dense
+    # before anything is observed: tens of bytes per agent, not 89 per possible pair (1.1 GB)
+    held = sum(a.nbytes for a in vars(large).values() if isinstance(a, np.ndarray))
+    assert held < 64 * 5000

@@ -34,12 +34,20 @@ import numpy as np
 from harness.config.schema import Problem, setting
 
 KINDS = ("head_on", "crossing", "overtaking", "circle", "random_airspace")
+# The largest generated fleet: memory per agent is bounded (the separation monitor keeps
+# state per pair that came near, not per possible pair), and 20000 agents are generated in
+# about a second and flown within a few hundred MiB (docs/large-fleets.md).
+MAX_ENCOUNTER_AGENTS = 20_000
+# random_airspace draws candidate starts until all are placed: at least this many draws,
+# and this many per agent for large fleets (a packed arena fails in bounded time)
+MIN_PLACEMENT_TRIES = 10_000
+PLACEMENT_TRIES_PER_AGENT = 20
 
 
 @dataclass(frozen=True, kw_only=True)
 class Encounter:
     kind: str = setting(choices=KINDS, doc="the geometry (see *Encounters*)")
-    n_agents: int = setting(8, ge=2, le=500, doc="`circle` and `random_airspace`: how many agents")
+    n_agents: int = setting(8, ge=2, le=MAX_ENCOUNTER_AGENTS, doc="`circle` and `random_airspace`: how many agents")
     distance_m: float = setting(40.0, gt=0, le=1e6, unit="m", scale="length", doc="start distance from the meeting point (`overtaking`: start gap; `circle`: radius)")
     angle_deg: float = setting(90.0, ge=0, le=180, unit="deg", doc="`crossing`: angle between the two tracks")
     speed_difference: float = setting(0.2, gt=0, lt=1, doc="`overtaking`: the front agent's speeds are (1 - this) times the rear's")
@@ -87,12 +95,33 @@ def generate_agents(e: Encounter, seed: int, radius_m: float, v_min_mps: float, 
             a["start_m"] = [float(c) for c in np.asarray(a["start_m"]) + rng.normal(0.0, e.jitter_m, 2)]
         if e.heading_jitter_deg:
             a["heading_deg"] = float((a["heading_deg"] + rng.normal(0.0, e.heading_jitter_deg)) % 360.0)
-    starts = np.array([a["start_m"] for a in agents])
-    gap = np.linalg.norm(starts[:, None] - starts[None], axis=2) + np.diag(np.full(len(agents), np.inf))
-    if gap.min() < 2.0 * radius_m:
+    closest = closest_gap_within(np.array([a["start_m"] for a in agents]), 2.0 * radius_m)
+    if closest is not None:
         key = {"crossing": "angle_deg", "circle": "n_agents"}.get(e.kind, "distance_m")
-        problems.append(Problem(f"encounter.{key}", getattr(e, key), f"a geometry whose starts do not touch (two start {gap.min():.2f} m apart, radius {radius_m:g} m)"))
+        problems.append(Problem(f"encounter.{key}", getattr(e, key), f"a geometry whose starts do not touch (two start {closest:.2f} m apart, radius {radius_m:g} m)"))
     return agents
+
+
+def closest_gap_within(points: np.ndarray, limit_m: float) -> float | None:
+    """The smallest distance between two of ``points`` (k, 2) if it is below ``limit_m``, else None.
+
+    Sort and sweep: sorted by x, each point is compared with the next ones while their
+    x differs by less than the limit and than the closest gap found so far (all points at
+    once, one offset at a time), so well-separated starts cost O(N log N), not the
+    N^2 / 2 distances."""
+    order = np.argsort(points[:, 0], kind="stable")
+    p = points[order]
+    closest = math.inf
+    rows = np.arange(len(p))
+    for offset in range(1, len(p)):
+        rows = rows[rows + offset < len(p)]
+        rows = rows[p[rows + offset, 0] - p[rows, 0] < min(limit_m, closest)]
+        if len(rows) == 0:
+            break
+        # each distance as np.linalg.norm computes it over the pair's two coordinates
+        delta = p[rows + offset] - p[rows]
+        closest = min(closest, float(np.sqrt((delta * delta).sum(axis=1)).min()))
+    return closest if closest < limit_m else None
 
 
 def random_airspace(
@@ -110,10 +139,17 @@ def random_airspace(
     rng = np.random.default_rng(seed)
     starts: list[np.ndarray] = []
     min_centre_m = min_start_gap_m + 2.0 * radius_m
-    for _ in range(10_000):
+    # the starts placed so far, by square cells a little wider than min_centre_m: a start
+    # closer than that to a candidate is in the candidate's cell or in one adjacent to it
+    cell_m = min_centre_m * (1.0 + 1e-6)
+    grid: dict[tuple[int, int], list[np.ndarray]] = {}
+    for _ in range(max(MIN_PLACEMENT_TRIES, PLACEMENT_TRIES_PER_AGENT * n_agents)):
         p = rng.uniform(-arena_m / 2, arena_m / 2, size=2)
-        if all(np.hypot(*(p - s)) >= min_centre_m for s in starts):
+        cx, cy = math.floor(p[0] / cell_m), math.floor(p[1] / cell_m)
+        near = (s for dx in (-1, 0, 1) for dy in (-1, 0, 1) for s in grid.get((cx + dx, cy + dy), ()))
+        if all(np.hypot(*(p - s)) >= min_centre_m for s in near):
             starts.append(p)
+            grid.setdefault((cx, cy), []).append(p)
             if len(starts) == n_agents:
                 break
     else:

@@ -17,7 +17,7 @@ import numpy as np
 from controllers.deconfliction import Roelofsen2015
 from controllers.lawkit import NoParameters
 from controllers.sensing import SensorParams
-from harness.config.encounters import Encounter, generate_agents
+from harness.config.encounters import MAX_ENCOUNTER_AGENTS, Encounter, generate_agents
 from harness.config.files import is_json, read_table
 from harness.config.laws import DEFAULT_LAW, LawNotFound, resolve_law
 from harness.config.overrides import apply_overrides
@@ -36,9 +36,10 @@ WORLDS = ("unicycle", "6dof")  # what a mode flies: twin flies both
 # bound is the profile's, harness.config.profiles.AIRSPEED_MAX_MPS).
 FAR_M = 1e6
 SPEED_MAX_MPS = 1e4
-# The pair metrics keep ~89 bytes for each of N (N - 1) / 2 pairs: 5000 agents hold 1.1 GB.
-MAX_AGENTS = 5000
-PAIR_BYTES = 89
+# The largest fleet, written or generated (the largest measured); a run's peak memory grows by
+# about AGENT_BYTES per agent (measured 11 kB at 5000 and at 20000 agents: docs/large-fleets.md).
+MAX_AGENTS = MAX_ENCOUNTER_AGENTS
+AGENT_BYTES = 12_000
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -296,9 +297,8 @@ def touching_starts(agents):
 
 
 def fleet_size_limit(n: int) -> str:
-    need = n * (n - 1) / 2 * PAIR_BYTES
-    return (f"at most {MAX_AGENTS} agents: the pair metrics keep {PAIR_BYTES} bytes for each of N (N - 1) / 2 pairs, "
-            f"{need / 1e9:.3g} GB for {n} agents ({MAX_AGENTS * (MAX_AGENTS - 1) / 2 * PAIR_BYTES / 1e9:.2g} GB at the limit)")
+    return (f"at most {MAX_AGENTS} agents, the largest fleet measured (about {AGENT_BYTES / 1000:.0f} kB per agent: "
+            f"{MAX_AGENTS * AGENT_BYTES / 1e9:.2g} GB at the limit, {n * AGENT_BYTES / 1e9:.3g} GB for {n} agents)")
 
 
 # -- loading --------------------------------------------------------------
