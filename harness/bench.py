@@ -112,6 +112,16 @@ def timed_fly(setup, record: bool, tmp: Path | None = None):
     return clock, summary, size
 
 
+def loop_clock(setup) -> Clock:
+    """The loop alone of one plain run (:func:`harness.sim.loop.simulate`: no summary, no setup)."""
+    from harness.sim.loop import simulate
+
+    run = simulate(setup, "unicycle")
+    clock = Clock()
+    clock.wall_s, clock.cpu_s = run.loop_wall_s, run.loop_cpu_s
+    return clock
+
+
 def with_law_steps(setup, law_steps: int):
     """``setup`` shortened (or lengthened) to ``law_steps`` law steps."""
     ticks = law_steps * setup.rates.law_every_ticks
@@ -157,7 +167,9 @@ def unicycle_child(n: int, duration_s: float, repeats: int, seed: int = 1) -> di
     rss_mib = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # noqa: E731 - Linux: KiB
     plain_peak = []
     plain, recorded, size, summary = compare_recording(setup, repeats, after_first_plain=lambda: plain_peak.append(rss_mib()))
+    loop = best([loop_clock(setup) for _ in range(repeats)])
     result = {
+        "loop_cpu_s": loop.cpu_s, "loop_wall_s": loop.wall_s,
         "n": n,
         "duration_s": setup.flown.simulation.duration_s,
         "law_steps": setup.rates.duration_ticks // setup.rates.law_every_ticks,
@@ -193,7 +205,7 @@ def scaling_exponent(results) -> tuple[float, list[int]] | None:
     if len({r["n"] for r in used}) < 2:
         return None
     x = np.log([r["n"] for r in used])
-    y = np.log([r["plain_cpu_s"] / r["law_steps"] for r in used])
+    y = np.log([r["loop_cpu_s"] / r["law_steps"] for r in used])
     return float(np.polyfit(x, y, 1)[0]), [r["n"] for r in used]
 
 
@@ -201,18 +213,19 @@ def bench_unicycle(sizes=None, duration_s: float | None = None, repeats: int = 3
     """Unicycle throughput per fleet size, each size in a fresh process (its peak memory its own)."""
     sizes = tuple(sizes or UNICYCLE_SIZES)
     out(f"unicycle benchmark: random airspace at the paper's density, best of {repeats}, each size in a fresh process; "
-        "CPU time of the run (loop, monitors, summary) with wall in brackets; recorded at the default rate, alternating with plain runs")
+        "CPU time with wall in brackets: of the loop alone (the throughput's), and of the whole run (loop and summary) "
+        "plain and recorded at the default rate, alternating")
     out("  agent-law-steps: law commands computed for agents still flying; peak MiB: the measuring process's own ru_maxrss "
         "after its plain runs, before any recording (interpreter and libraries included: 'at start' is after the imports, before the scenario)")
     results = [_in_fresh_process(n, duration_s or UNICYCLE_DURATION_S.get(n, 5.0), repeats) for n in sizes]
-    headers = ("agents", "sim s", "law steps", "plain CPU s (wall)", "agent-law-steps/s", "recorded CPU s (wall)", "rec/plain",
+    headers = ("agents", "sim s", "law steps", "loop CPU s (wall)", "agent-law-steps/s", "run CPU s (wall)", "recorded CPU s (wall)", "rec/plain",
                "peak MiB", "at start", "recorded peak", "target")
     rows = []
     for r in results:
         if "refused" in r:
-            rows.append((str(r["n"]), "-", "-", "refused", "-", "-", "-", "-", "-", "-", r["refused"][:100]))
+            rows.append((str(r["n"]), "-", "-", "refused", "-", "-", "-", "-", "-", "-", "-", r["refused"][:100]))
             continue
-        rate = r["agent_law_steps"] / r["plain_cpu_s"]
+        rate = r["agent_law_steps"] / r["loop_cpu_s"]
         targets = []
         if r["n"] in UNICYCLE_TARGETS:
             goal = UNICYCLE_TARGETS[r["n"]]
@@ -221,7 +234,8 @@ def bench_unicycle(sizes=None, duration_s: float | None = None, repeats: int = 3
             goal = PEAK_MEMORY_TARGET_MIB[r["n"]]
             targets.append(f"<= {goal:g} MiB {verdict(r['peak_rss_mib'] <= goal)}")
         rows.append((
-            str(r["n"]), f"{r['duration_s']:g}", str(r["law_steps"]), f"{r['plain_cpu_s']:.3f} ({r['plain_wall_s']:.3f})", f"{rate:.3g}",
+            str(r["n"]), f"{r['duration_s']:g}", str(r["law_steps"]), f"{r['loop_cpu_s']:.4f} ({r['loop_wall_s']:.4f})", f"{rate:.3g}",
+            f"{r['plain_cpu_s']:.3f} ({r['plain_wall_s']:.3f})",
             f"{r['recorded_cpu_s']:.3f} ({r['recorded_wall_s']:.3f})", f"{r['recorded_cpu_s'] / r['plain_cpu_s']:.2f}",
             f"{r['peak_rss_mib']:.0f}", f"{r['start_rss_mib']:.0f}", f"{r['recorded_peak_rss_mib']:.0f}", "; ".join(targets) or "-",
         ))
@@ -230,6 +244,7 @@ def bench_unicycle(sizes=None, duration_s: float | None = None, repeats: int = 3
     for line in text_table(headers, rows):
         out("  " + line)
     out("  (the 2-agent target is 1e5 law steps per second: 2e5 agent-law-steps)")
+    from harness.sim.neighbours import DENSE_MAX_AGENTS
     from harness.sim.profile import STAGES
 
     fit = scaling_exponent(results)
@@ -249,7 +264,10 @@ def bench_unicycle(sizes=None, duration_s: float | None = None, repeats: int = 3
             cells = [f"{t[stage] * 1e6:10.2f}" if stage in t else f"{'-':>10}" for t in (spec, compiled)]
             out(f"  {stage:<20} {cells[0]} | {cells[1]}")
         out(f"  {'total':<20} {spec['total'] * 1e6:10.2f} | {compiled['total'] * 1e6:10.2f}")
-        out(f"  {'compiled loop':<20} {compiled['compiled loop'] * 1e6:10.2f}   (the whole law step as one compiled call; the default for dense unicycle runs)")
+        if r["n"] <= DENSE_MAX_AGENTS:
+            out(f"  {'compiled loop':<20} {compiled['compiled loop'] * 1e6:10.2f}   (the whole law step as one compiled call: what this fleet flies by default)")
+        else:
+            out(f"  (no compiled loop beyond {DENSE_MAX_AGENTS} agents: this fleet flies the generic loop's compiled stages)")
     return results
 
 

@@ -48,3 +48,17 @@ def wedge(range_m: float, half_fov_rad: float, steps: int = 48):
     vertices = np.vstack(([0.0, 0.0, 0.0], arc))
     triangles = np.array([[0, k, k + 1] for k in range(1, steps)], dtype=np.uint32)
     return outline, vertices, triangles
+
+
+def strips_array(strips):
+    """Line strips (a list of (K_i, 3) arrays) as the Arrow array of Rerun's LineStrip3D component,
+    built in one pass: Rerun converts a list of arrays strip by strip (milliseconds per thousand)."""
+    import pyarrow as pa
+
+    lengths = np.array([len(p) for p in strips], dtype=np.int32)
+    offsets = np.concatenate(([0], np.cumsum(lengths))).astype(np.int32)
+    points = np.concatenate(strips).astype(np.float32) if strips else np.zeros((0, 3), dtype=np.float32)
+    inner = rr.components.LineStrip3DBatch._ARROW_DATATYPE.value_type  # fixed-size lists of three float32
+    values = pa.FixedSizeListArray.from_arrays(pa.array(points.reshape(-1), type=pa.float32()), type=inner)
+    return pa.ListArray.from_arrays(pa.array(offsets, type=pa.int32()), values, type=rr.components.LineStrip3DBatch._ARROW_DATATYPE)
+

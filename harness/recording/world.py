@@ -16,7 +16,7 @@ import math
 import numpy as np
 import rerun as rr
 
-from harness.recording.geometry import planform, quaternion_xyzw, time_columns, wedge
+from harness.recording.geometry import strips_array, planform, quaternion_xyzw, time_columns, wedge
 from harness.recording.recording import TRAIL_FRACTION, Recording, is_fleet
 
 BLOCK = 1000  # samples per send_columns block (per-agent entities)
@@ -29,6 +29,7 @@ GHOST_COLOUR = [180, 180, 255, 60]
 PAIR_STATES = ("clear", "sensed", "avoid only", "intrusion")
 # per-sample columns, each (T, N): the recorder's whole state of a sample
 _COLUMNS = ("yaw_rad", "pitch_rad", "bank_rad", "speed_mps", "speed_cmd_mps", "turn_rate_rad_s", "u_cmd_rad_s", "w_max", "margin_m")
+_FLEET_COLUMNS = ("w_max", "margin_m")  # all the fleet-level entities draw beside positions
 
 
 class WorldRecorder:
@@ -78,14 +79,13 @@ class WorldRecorder:
     def _static(self, scenario, agents):
         st = self.stream
         z = self.altitude_m
-        routes = [np.column_stack((r, np.full(len(r), z))) for r in (
-            np.vstack((agents.start_m[k], agents.waypoints_m[k, : agents.n_waypoints[k]])) for k in range(self.n)
-        )]
+        routes = _routes(agents, z)
         if self.fleet:
             r_min = float(self.radius_m.min()) if self.n else 1.0
             if not self.ghost:
-                st.log(f"{self.prefix}/routes", rr.LineStrips3D(routes, colors=[[200, 200, 200, 60]], radii=[r_min * 0.05]), static=True)
-                st.log(f"{self.prefix}/routes/waypoints", rr.Points3D(np.vstack([r[1:] for r in routes]), colors=[[255, 255, 255]], radii=[r_min * 0.3]), static=True)
+                st.log(f"{self.prefix}/routes", rr.LineStrips3D(strips_array(routes), colors=[[200, 200, 200, 60]], radii=[r_min * 0.05]), static=True)
+                waypoints = np.concatenate([r[1:] for r in routes]) if routes else np.zeros((0, 3))
+                st.log(f"{self.prefix}/routes/waypoints", rr.Points3D(waypoints, colors=[[255, 255, 255]], radii=[r_min * 0.3]), static=True)
             # the trail's look, once: its positions are the only per-sample data
             colour = GHOST_COLOUR if self.ghost else [255, 255, 255, 110]
             st.log(f"{self.prefix}/trails", rr.Points3D.from_fields(radii=[r_min * 0.25], colors=[colour]), static=True)
@@ -130,10 +130,15 @@ class WorldRecorder:
             sample = {
                 "tick": tick.astype(np.int64), "law_step": np.ones(len(tick), dtype=bool), "active": steps.active[keep],
                 "position_m": np.stack((v["east_m"][keep], v["north_m"][keep], z), axis=-1),
-                "altitude_m": v["altitude_m"][keep] if "altitude_m" in v else None,
-                "yaw_rad": v["yaw_rad"][keep] if "yaw_rad" in v else v["theta_rad"][keep],
-                **{name: v[name][keep] if name in v else np.zeros((len(tick), self.n)) for name in _COLUMNS if name != "yaw_rad"},
             }
+            if self.fleet:  # only what the fleet's entities draw
+                sample |= {name: v[name][keep] for name in _FLEET_COLUMNS}
+            else:
+                sample |= {
+                    "altitude_m": v["altitude_m"][keep] if "altitude_m" in v else None,
+                    "yaw_rad": v["yaw_rad"][keep] if "yaw_rad" in v else v["theta_rad"][keep],
+                    **{name: v[name][keep] if name in v else np.zeros((len(tick), self.n)) for name in _COLUMNS if name != "yaw_rad"},
+                }
             self._append(sample)
         self.last_tick = max(self.last_tick, int(steps.tick[-1])) if len(steps.tick) else self.last_tick
 
@@ -146,13 +151,16 @@ class WorldRecorder:
         def row(x):
             return np.array(x, dtype=float).reshape(1, n) if x is not None else np.zeros((1, n))
 
-        self._pending.append({
+        row_of = {
             "tick": np.array([tick], dtype=np.int64), "law_step": np.zeros(1, dtype=bool), "active": np.array(active, dtype=bool).reshape(1, n),
             "position_m": np.column_stack((obs.position_m, z)).reshape(1, n, 3), "altitude_m": None if obs.altitude_m is None else row(obs.altitude_m),
             "yaw_rad": row(obs.yaw_rad if obs.yaw_rad is not None else obs.theta_rad), "pitch_rad": row(obs.pitch_rad), "bank_rad": row(obs.bank_rad),
             "speed_mps": row(obs.speed_mps), "speed_cmd_mps": row(np.broadcast_to(command.v_mps, n)), "turn_rate_rad_s": row(obs.turn_rate_rad_s),
             "u_cmd_rad_s": row(command.u_rad_s), "w_max": row(np.broadcast_to(command.w_max, n)), "margin_m": np.full((1, n), np.nan),
-        })
+        }
+        if self.fleet:
+            row_of = {k: row_of[k] for k in ("tick", "law_step", "active", "position_m", *_FLEET_COLUMNS)}
+        self._pending.append(row_of)
         self.last_tick = max(self.last_tick, tick)
 
     def _append(self, sample):
@@ -367,17 +375,12 @@ class WorldRecorder:
             active = np.concatenate([a for _, a in self._path])
         else:
             pos, active = np.zeros((0, self.n, 3)), np.zeros((0, self.n), dtype=bool)
-        paths = []
-        for k in range(self.n):
-            points = pos[active[:, k], k]
-            if np.isfinite(self._last_pos[k]).all() and not (len(points) and np.array_equal(points[-1], self._last_pos[k])):
-                points = np.vstack((points, self._last_pos[k]))
-            paths.append(points)
+        paths = _paths(pos, active, self._last_pos)
         if self.fleet:
             drawn = [p for p in paths if len(p) > 1]
             if drawn:
                 r = float(self.radius_m.min())
-                self.stream.log(f"{self.prefix}/paths", rr.LineStrips3D(drawn, colors=[colour], radii=[r * 0.05]), static=True)
+                self.stream.log(f"{self.prefix}/paths", rr.LineStrips3D(strips_array(drawn), colors=[colour], radii=[r * 0.05]), static=True)
             return
         for k, agent in enumerate(self.ids):
             if len(paths[k]) > 1:
@@ -389,3 +392,33 @@ def _concat(samples: list[dict]) -> dict:
     if len(samples) == 1:
         return samples[0]
     return {k: (None if samples[0][k] is None else np.concatenate([s[k] for s in samples])) for k in samples[0]}
+
+
+def _ragged(points: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
+    """Agent-major ``points`` (sum(counts), 3) as one array per agent (views: no copies)."""
+    return np.split(points, np.cumsum(counts)[:-1]) if len(counts) else []
+
+
+def _routes(agents, altitude_m: float) -> list[np.ndarray]:
+    """Each agent's planned route (start, then its waypoints) at ``altitude_m``: (W_k + 1, 3) arrays,
+    built in whole-fleet array operations (a Python loop per agent cost milliseconds at thousands)."""
+    full = np.concatenate((agents.start_m[:, None, :], agents.waypoints_m), axis=1)  # (N, W + 1, 2), padded
+    used = np.arange(full.shape[1])[None, :] <= np.asarray(agents.n_waypoints)[:, None]
+    flat = full[used]
+    flat = np.column_stack((flat, np.full(len(flat), altitude_m)))
+    return _ragged(flat, used.sum(axis=1))
+
+
+def _paths(pos: np.ndarray, active: np.ndarray, last_pos: np.ndarray) -> list[np.ndarray]:
+    """Each agent's flown path: its positions ``pos`` (T, N, 3) where ``active`` (T, N), in time
+    order, ending at ``last_pos`` (N, 3; NaN where unknown) unless its last point is that already."""
+    mask = np.swapaxes(active, 0, 1)
+    flat = np.swapaxes(pos, 0, 1)[mask]  # agent-major, time-ordered within each agent
+    counts = mask.sum(axis=1)
+    ends = np.cumsum(counts)
+    last = np.where(counts[:, None] > 0, flat[np.maximum(ends - 1, 0)] if len(flat) else np.nan, np.nan)
+    known = np.isfinite(last_pos).all(axis=1)
+    append = known & ~((counts > 0) & (last == last_pos).all(axis=1))
+    flat = np.insert(flat, np.repeat(ends, append), last_pos[append], axis=0)
+    return _ragged(flat, counts + append)
+
