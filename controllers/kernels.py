@@ -33,10 +33,33 @@ SIGNATURE = types.void(
 HALF_PI = np.pi / 2
 
 
+TWO_PI = 2.0 * np.pi
+
+
 @numba.njit(cache=True)
 def wrap(angle_rad):
-    """controllers.angles.wrap_angle on one number (Python's float % is numpy's)."""
-    return (angle_rad + np.pi) % (2.0 * np.pi) - np.pi
+    """controllers.angles.wrap_angle on one number: numpy's ``(x + pi) % (2 pi) - pi``, bit for bit.
+
+    numpy's float remainder is ``fmod``, moved into ``[0, 2 pi)`` by adding 2 pi to a negative
+    result, with +0.0 for a zero one. Within one turn of that range the result needs no
+    ``fmod``: for y in [2 pi, 4 pi) fmod is y - 2 pi, which is exact (Sterbenz), and for y in
+    (-2 pi, 0) it is y itself. The branches cost a few nanoseconds where numba's float ``%``
+    (a floor division beside the fmod) cost twenty, once per sensed pair and per agent."""
+    y = angle_rad + np.pi
+    if y > 0.0 and y < TWO_PI:
+        m = y
+    elif y >= TWO_PI and y < 2.0 * TWO_PI:
+        m = y - TWO_PI
+    elif y < 0.0 and y > -TWO_PI:
+        m = y + TWO_PI
+    else:  # zero, far outside, or not finite: numpy's remainder itself
+        m = np.fmod(y, TWO_PI)
+        if m != 0.0:
+            if m < 0.0:
+                m += TWO_PI
+        else:
+            m = 0.0
+    return m - np.pi
 
 
 @numba.njit(cache=True)

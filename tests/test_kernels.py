@@ -300,3 +300,26 @@ def test_agent_and_approach_monitors(seed):
     assert spec.reversals.sum() > 0 and spec.blocked_steps.sum() > 0  # the random commands exercised both tests
     assert same_bits(logs[0].total, logs[1].total) and same_bits(logs[0].before, logs[1].before)
     assert monitor_kernels.AT_VMIN_MPS == approach_module.AT_VMIN_MPS
+
+
+def test_wrap_is_numpys_remainder_bit_for_bit():
+    """The compiled wrap takes shortcuts within one turn of [0, 2 pi); every branch and its
+    edges must give numpy's (x + pi) % (2 pi) - pi exactly: signed zeros, multiples of pi,
+    the neighbours of every boundary, far angles, inf and NaN."""
+    import numba
+
+    from controllers.kernels import wrap
+
+    @numba.njit
+    def wrap_all(x, out):
+        for k in range(x.shape[0]):
+            out[k] = wrap(x[k])
+
+    rng = np.random.default_rng(7)
+    edges = np.array([k * np.pi for k in range(-7, 8)] + [0.0, -0.0, np.inf, -np.inf, np.nan, 1e300, -1e300, 5e-324])
+    near = np.concatenate([np.nextafter(edges, np.inf), np.nextafter(edges, -np.inf)])
+    x = np.concatenate([edges, near, rng.uniform(-20, 20, 200_000), rng.normal(0, 1e6, 10_000), rng.uniform(-1e-12, 1e-12, 1000)])
+    got = np.empty_like(x)
+    wrap_all(x, got)
+    expected = wrap_angle(x)
+    assert got.tobytes() == expected.tobytes()
