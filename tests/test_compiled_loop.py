@@ -22,7 +22,7 @@ from harness.config.scenario import load_scenario
 from harness.results.build import build_summary
 from harness.results.records import to_json
 from harness.results.timeseries import MemorySink
-from harness.sim import compiled_loop, kernels
+from harness.sim import compiled_loop, compiled_sixdof, kernels
 from harness.sim.loop import simulate
 from harness.sim.setup import prepare_run
 
@@ -211,3 +211,85 @@ def test_a_divergence_ends_every_path_alike(monkeypatch):
                    "agents[0].waypoints_m=[[0.0, 39.0]]")
     run = assert_paths_agree(setup, monkeypatch)[0]
     assert run.ended_by == "failure" and "non-finite state" in run.failure.cause and run.failure.time_s == 5.05
+
+
+# -- the 6-DOF world: one compiled call per law step between JSBSim's ----------------------
+
+def _fly_worlds(setup, path, monkeypatch):
+    """Every world of the run's mode (a twin run traces both, as harness.flight does)."""
+    monkeypatch.setenv(kernels.ENVIRONMENT, path)
+    sink, runs, logs, progress = MemorySink(setup), [], [], []
+    for kind in setup.worlds:
+        recorder = BlockRecorder(setup.rates.law_every_ticks)
+        runs.append(simulate(setup, kind, recorder=recorder, progress=progress.append, trace=len(setup.worlds) > 1, series=sink))
+        logs.append(recorder.log)
+    return runs, to_json(build_summary(setup, runs)), sink.frame(), logs, progress
+
+
+def assert_sixdof_paths_agree(setup, monkeypatch):
+    """The three paths of a 6-DOF or twin run: summaries, time series, recorder calls, progress,
+    traces, ends; the compiled one through the compiled 6-DOF loop."""
+    compiled_runs = []
+    real_run = compiled_sixdof.run
+    monkeypatch.setattr(compiled_sixdof, "run", lambda *a: compiled_runs.append(1) or real_run(*a))
+    flights = {path: _fly_worlds(setup, path, monkeypatch) for path in PATHS}
+    assert compiled_runs, "the compiled 6-DOF loop did not fly"
+    spec = flights["numpy"]
+    for path in ("step", "compiled"):
+        runs, summary, frame, logs, progress = flights[path]
+        assert summary == spec[1], path
+        assert list(frame.columns) == list(spec[2].columns) and len(frame) == len(spec[2])
+        for column in frame.columns:
+            got, want = np.asarray(frame[column]), np.asarray(spec[2][column])
+            if got.dtype.kind in "fiub":
+                assert got.dtype == want.dtype and got.tobytes() == want.tobytes(), (path, column)
+            else:
+                assert got.tolist() == want.tolist(), (path, column)
+        for log, want in zip(logs, spec[3]):
+            _same_log(log, want)
+        assert progress == spec[4]
+        for run, want in zip(runs, spec[0]):
+            assert (run.ended_by, run.ended_tick, run.failure) == (want.ended_by, want.ended_tick, want.failure)
+            if want.trace is not None:
+                for name in run.trace.FIELDS:
+                    assert getattr(run.trace, name).tobytes() == getattr(want.trace, name).tobytes(), (path, name)
+    return spec
+
+
+def _sixdof(name, mode, *overrides):
+    path = SCENARIOS / f"{name}.toml"
+    return prepare_run(load_scenario(path, overrides), mode, str(path), overrides)
+
+
+SIXDOF_CASES = {
+    # until every aircraft has arrived (212 s simulated): approaches, arrivals, the end
+    "head-on, to the end": ("paper_head_on", "6dof"),
+    "five crossing, twin": ("paper_five_crossing", "twin", "simulation.duration_s=4"),
+    "wind and turbulence, noisy sensor": ("encounters/head_on", "6dof", "simulation.duration_s=4", "environment.wind_north_mps=0.2",
+                                          "environment.turbulence_severity=3", "sensing.bearing_noise_deg=1.0", "sensing.range_noise_m=0.1",
+                                          "sensing.dropout_probability=0.2", "sensing.latency_s=0.1"),
+    "c172p": ("paper_tail_chase", "6dof", "simulation.duration_s=3", "agent_defaults.aircraft=c172p"),
+    "ground impact at the first step": ("paper_head_on", "6dof", "sixdof.altitude_m=20"),
+    "law failure": ("paper_head_on", "6dof", "simulation.duration_s=6", "law.kind=test_compiled_loop:nan_for_agent_0", "law.Ra_m=0.05"),
+}
+
+
+@pytest.mark.parametrize("case", SIXDOF_CASES)
+def test_sixdof_paths_agree(case, monkeypatch):
+    name, mode, *overrides = SIXDOF_CASES[case]
+    summary = assert_sixdof_paths_agree(_sixdof(name, mode, *overrides), monkeypatch)[1]
+    if case == "ground impact at the first step":
+        assert summary["failure"]["cause"].startswith("ground impact")
+    if case == "law failure":
+        assert "non-finite turn rate" in summary["failure"]["cause"]
+    if case == "head-on, to the end":
+        assert summary["time"]["ended_by"] == "all arrived"
+
+
+def test_sixdof_bank_limit_exceedances_agree(monkeypatch):
+    """A random airspace of Aerosondes banking beyond their limit for most of the run:
+    exceedances open, last and close the same on every path."""
+    from harness.bench import bench_setup
+
+    spec = assert_sixdof_paths_agree(bench_setup(6, "aerosonde", 4.0), monkeypatch)
+    assert any(a["bank_limit_exceedances"] for a in spec[1]["agents"])

@@ -176,7 +176,7 @@ class Guidance:
 
     def _compiled_command(self, q, theta, pairs, step: int, active) -> Command:
         """:meth:`command` as one compiled call (:func:`harness.sim.kernels.law_step.law_step`)."""
-        from harness.sim.kernels.law_step import CAPACITY_SHORT, law_step
+        from harness.sim.kernels.law_step import CAPACITY_SHORT, law_step_at
 
         n = self.agents.n
         i, j, dist = (np.ascontiguousarray(x) for x in pairs)
@@ -185,8 +185,8 @@ class Guidance:
             self.ring = self._ring(max(2 * len(i), 2 * self.ring[0].shape[1]), keep=self.ring)
         out = (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=bool))
         flying = np.ones(n, dtype=bool) if active is None else np.ascontiguousarray(active, dtype=bool)
-        k = law_step(
-            self.kernel.function, (np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(theta, dtype=float), self.radius),
+        k = law_step_at(
+            self.kernel.address, (np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(theta, dtype=float), self.radius),
             (*self.leg_ends, *self.route_gains), (i, j, np.ascontiguousarray(dist, dtype=float)), len(i), float(self.sense_range_m),
             self.sensor_arrays, self.error_values, step, self.ring, (*self.band, self.kernel.params),
             (step / self.law_hz, 1.0 / self.law_hz), flying, out,

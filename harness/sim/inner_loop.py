@@ -57,6 +57,13 @@ class InnerLoopMonitor:
         for k in [k for k in self._open if over[k] == 0]:
             self._close(k)
 
+    def episode(self, k: int, start_tick: int, end_tick: int, frames: int, peak_rad: float, closed: bool):
+        """Aircraft ``k``'s exceedance as compiled code tracked it (its start and end ticks,
+        the frames above the limit, the peak): closed now, or still open."""
+        self._open[k] = [start_tick, end_tick, frames, peak_rad]
+        if closed:
+            self._close(k)
+
     def _close(self, k: int):
         start, end, frames, peak = self._open.pop(k)
         hz = self.tick_rate_hz

@@ -17,8 +17,10 @@ The state at the end of the duration is observed too, so samples cover it; a
 failing step's state is a row of the time series (without a command).
 
 The stages run compiled where they can (:mod:`harness.sim.kernels`; a law
-with a kernel), and a dense unicycle run flies this loop as one compiled call
-(:mod:`harness.sim.compiled_loop`); ``HARNESS_KERNELS=numpy`` flies the numpy
+with a kernel), a dense unicycle run flies this loop as one compiled call
+(:mod:`harness.sim.compiled_loop`), a dense 6-DOF run as one compiled call per
+law step between the fleet's (:mod:`harness.sim.compiled_sixdof`);
+``HARNESS_KERNELS=numpy`` flies the numpy
 specification. All three give the same numbers bit for bit.
 """
 
@@ -173,6 +175,11 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     started, started_cpu = time.perf_counter(), time.process_time()
 
     try:
+        if path == "compiled" and kind == "6dof" and compiled_sixdof_eligible(kind, guidance, a.n, recorder, step_ticks):
+            failure, ended_by, ended_tick = compiled_sixdof_run(setup, world, guidance, agents, approach, world_metrics, separation, rows, recorder,
+                                                                progress, report_every_ticks, history if trace else None)
+            loop_s = time.perf_counter() - started, time.process_time() - started_cpu
+            return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, history if trace else None, loop_s)
         if path == "compiled" and compiled_eligible(kind, guidance, a.n, trace, recorder, step_ticks):
             failure, ended_by, ended_tick = compiled_run(setup, world, guidance, agents, approach, separation, rows, recorder, progress, report_every_ticks)
             loop_s = time.perf_counter() - started, time.process_time() - started_cpu
@@ -263,5 +270,17 @@ def compiled_eligible(kind, guidance, n_agents, trace, recorder, step_ticks) -> 
 
 def compiled_run(*args):
     from harness.sim.compiled_loop import run
+
+    return run(*args)
+
+
+def compiled_sixdof_eligible(kind, guidance, n_agents, recorder, step_ticks) -> bool:
+    from harness.sim.compiled_sixdof import eligible
+
+    return eligible(kind, guidance, n_agents, recorder, step_ticks)
+
+
+def compiled_sixdof_run(*args):
+    from harness.sim.compiled_sixdof import run
 
     return run(*args)

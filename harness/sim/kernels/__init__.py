@@ -37,7 +37,9 @@ def path() -> str:
 class LawKernel:
     """A law's compiled kernel, ready to be handed to a compiled function: its function as
     a first-class function value (typed by its signature, so the functions calling it are
-    compiled and cached once for every law) and its parameters as a (P, N) array."""
+    compiled and cached once for every law), the address of its C wrapper (what compiled
+    code called at every law step takes: :func:`harness.sim.kernels.law_step.law_at`) and
+    its parameters as a (P, N) array."""
 
     def __init__(self, dispatcher, params: np.ndarray):
         # numba's own conversion of a dispatcher to a first-class function's address (numba 0.68)
@@ -47,7 +49,8 @@ class LawKernel:
 
         self.dispatcher = dispatcher
         self.params = params
-        self.function = _Address(_get_wrapper_address(dispatcher, SIGNATURE), SIGNATURE, dispatcher)
+        self.address = _get_wrapper_address(dispatcher, SIGNATURE)  # kept valid by self.dispatcher
+        self.function = _Address(self.address, SIGNATURE, dispatcher)
 
 
 def _address_class():

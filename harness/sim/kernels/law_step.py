@@ -13,6 +13,8 @@ import math
 
 import numba
 import numpy as np
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from controllers.kernels import beta, wrap
 from harness.sim.kernels.noise import normal5, uniform5
@@ -118,3 +120,32 @@ def law_step(law, geometry, route, pairs, n_pairs, sense_range_m, sensor, errors
             edge[bi[e]] = True
     return bad
 
+
+
+@intrinsic
+def law_at(typingctx, address):
+    """The law kernel at ``address`` (:attr:`harness.sim.kernels.LawKernel.address`, its
+    wrapper's address) as a first-class function of :data:`controllers.kernels.SIGNATURE`.
+
+    A first-class function handed in from Python is unboxed on every call (numba 0.68
+    unpickles its signature twice: 10-20 us); an integer costs nothing, so compiled code
+    called at every law step takes the law this way. The address is called through its C
+    wrapper, as numba calls a first-class function it was handed."""
+    from controllers.kernels import SIGNATURE
+
+    function = types.FunctionType(SIGNATURE)
+
+    def codegen(context, builder, signature, args):
+        value = cgutils.create_struct_proxy(function)(context, builder)
+        value.c_addr = builder.inttoptr(args[0], cgutils.voidptr_t)
+        value.py_addr = cgutils.get_null_value(cgutils.voidptr_t)
+        value.jit_addr = cgutils.get_null_value(cgutils.voidptr_t)
+        return value._getvalue()
+
+    return function(types.intp), codegen
+
+
+@numba.njit(cache=True)
+def law_step_at(address, geometry, route, pairs, n_pairs, sense_range_m, sensor, errors, step, ring, band, timing, active, out):
+    """:func:`law_step` with the law given by its address (see :func:`law_at`)."""
+    return law_step(law_at(address), geometry, route, pairs, n_pairs, sense_range_m, sensor, errors, step, ring, band, timing, active, out)
