@@ -16,15 +16,18 @@ def bench(*args) -> str:
 
 def test_bench_unicycle_prints_throughput_recording_memory_scaling_and_stages():
     out = bench("unicycle", "--sizes", "2", "100", "120", "--duration", "0.5", "--repeats", "1")
-    for column in ("agents", "law steps", "plain CPU s (wall)", "agent-law-steps/s", "recorded CPU s (wall)", "rec/plain", "peak MiB", "at start", "target"):
+    for column in ("agents", "law steps", "loop CPU s (wall)", "agent-law-steps/s", "run CPU s (wall)", "recorded CPU s (wall)", "rec/plain", "peak MiB", "at start", "target"):
         assert column in out, column
     rows = {int(m.group(1)): m.group(0) for m in re.finditer(r"^  (\d+) .*$", out, re.M)}
     assert set(rows) == {2, 100, 120}
     assert "PASS" in rows[2] or "MISS" in rows[2]  # the 2-agent size has a target, judged
     assert re.search(r"scaling exponent: CPU s per law step ~ N\^-?\d+\.\d\d \(least squares over N = 100, 120;", out)
-    # the per-stage split: its table where the stage profiler exists, else said to be missing
+    # the per-stage split of each size, the numpy specification beside the compiled stages;
+    # the compiled loop's own figure where the fleet flies it (dense fleets only)
     for n in (2, 100, 120):
         assert f"per-stage split ({n} agents" in out
+    assert re.search(r"^  compiled loop +\d+\.\d\d", out, re.M)
+    assert out.count("no compiled loop beyond 64 agents") == 2
 
 
 def test_bench_unicycle_says_when_the_exponent_cannot_be_fitted():

@@ -298,39 +298,44 @@ def run(setup, world, guidance, agents, approach, separation, rows, recorder, pr
                 rows.flush()
                 ctl[ROW] = 0
 
-    while True:
-        why = flight.fly()
-        if why == SEPARATION:
-            m = int(ctl[N_OBSERVED])
-            oi, oj, ok = flight.pairs[0][:m], flight.pairs[1][:m], flight.pairs[3][:m]
-            buf = separation._buffers
-            separation.handle_events(int(ctl[TICK]), ok, oi, oj, buf[0], buf[1][: ctl[N_ENTERING]], buf[2][: ctl[N_STARTED]], buf[3][: ctl[N_ENDED]])
-            if separation.events:
-                ctl[EVENTS_PENDING] = 1
-        elif why == ARRIVAL:
-            recorder.arrived(int(ctl[TICK]), flight.newly.copy())
-        elif why == FLUSH:
-            sync_rows()
-        elif why == EVENTS:
-            recorder.events(int(ctl[TICK]), separation)
-        elif why == PROGRESS:
-            progress((int(ctl[TICK]) - rates.law_every_ticks) / rates.duration_ticks)
-        else:
-            tick = int(ctl[TICK])
-            if why == ALL_ARRIVED:
-                recorder.arrived(tick, flight.newly.copy())
-                ended_by = "all arrived"
-            sync_rows()
-            if why == DIVERGED:
-                failure = Failure(ids[int(ctl[BAD])], rates.time_s(tick), "non-finite state (NaN or inf)")
-            elif why == LAW_FAILED:
-                k = int(ctl[BAD])
-                u, v = flight.command[0], flight.command[1]
-                failure = Failure(ids[k], rates.time_s(tick), f"law {guidance.law_name} commanded a non-finite turn rate or speed (u = {u[k]}, v = {v[k]})")
-            if failure is not None:
-                recorder.failed(tick, failure)
-                ended_by = "failure"
-            break
+    try:
+        while True:
+            why = flight.fly()
+            if why == SEPARATION:
+                m = int(ctl[N_OBSERVED])
+                oi, oj, ok = flight.pairs[0][:m], flight.pairs[1][:m], flight.pairs[3][:m]
+                buf = separation._buffers
+                separation.handle_events(int(ctl[TICK]), ok, oi, oj, buf[0], buf[1][: ctl[N_ENTERING]], buf[2][: ctl[N_STARTED]], buf[3][: ctl[N_ENDED]])
+                if separation.events:
+                    ctl[EVENTS_PENDING] = 1
+            elif why == ARRIVAL:
+                recorder.arrived(int(ctl[TICK]), flight.newly.copy())
+            elif why == FLUSH:
+                sync_rows()
+            elif why == EVENTS:
+                recorder.events(int(ctl[TICK]), separation)
+            elif why == PROGRESS:
+                progress((int(ctl[TICK]) - rates.law_every_ticks) / rates.duration_ticks)
+            else:
+                tick = int(ctl[TICK])
+                if why == ALL_ARRIVED:
+                    recorder.arrived(tick, flight.newly.copy())
+                    ended_by = "all arrived"
+                sync_rows()
+                if why == DIVERGED:
+                    failure = Failure(ids[int(ctl[BAD])], rates.time_s(tick), "non-finite state (NaN or inf)")
+                elif why == LAW_FAILED:
+                    k = int(ctl[BAD])
+                    u, v = flight.command[0], flight.command[1]
+                    failure = Failure(ids[k], rates.time_s(tick), f"law {guidance.law_name} commanded a non-finite turn rate or speed (u = {u[k]}, v = {v[k]})")
+                if failure is not None:
+                    recorder.failed(tick, failure)
+                    ended_by = "failure"
+                break
+    except BaseException:  # interrupted (or failed) between two calls: the rows written so far are the collector's
+        if flight.rows_on:
+            rows.k = int(ctl[ROW])
+        raise
     flight.write_back()
     ended_tick = int(ctl[PREV_TICK]) if ctl[STARTED] else 0
     empty = np.zeros(0, dtype=np.int64)

@@ -382,48 +382,53 @@ def run(setup, world, guidance, agents, approach, inner, separation, rows, recor
                 rows.flush()
                 ctl[ROW] = 0
 
-    while True:
-        why = flight.fly()
-        if why == ADVANCE:
-            done = int(ctl[TICK]) - step_ticks
-            if history is not None:
-                history.add(done, world.observe(), Command(*command), flight.active)
-            world.state = fleet.fly(u_applied, v_applied, step_ticks)
-            world.tick = done + step_ticks
-            if progress is not None and done % report_every_ticks == 0:
-                progress(done / rates.duration_ticks)
-        elif why == BANK:
-            flight.report_episodes(flight.closing[: ctl[N_CLOSING]], closed=True)
-        elif why == SEPARATION:
-            m = int(ctl[N_OBSERVED])
-            oi, oj, ok = flight.pairs[0][:m], flight.pairs[1][:m], flight.pairs[3][:m]
-            buf = separation._buffers
-            separation.handle_events(int(ctl[TICK]), ok, oi, oj, buf[0], buf[1][: ctl[N_ENTERING]], buf[2][: ctl[N_STARTED]], buf[3][: ctl[N_ENDED]])
-            if separation.events:
-                ctl[EVENTS_PENDING] = 1
-        elif why == ARRIVAL:
-            recorder.arrived(int(ctl[TICK]), flight.newly.copy())
-        elif why == FLUSH:
-            sync_rows()
-        elif why == EVENTS:
-            recorder.events(int(ctl[TICK]), separation)
-        else:
-            tick = int(ctl[TICK])
-            if why == ALL_ARRIVED:
-                recorder.arrived(tick, flight.newly.copy())
-                ended_by = "all arrived"
-            sync_rows()
-            if why == DIVERGED:
-                k, cause = world.failure(world.observe())
-                failure = Failure(ids[k], rates.time_s(tick), cause)
-            elif why == LAW_FAILED:
-                k = int(ctl[BAD])
-                u, v = command[0], command[1]
-                failure = Failure(ids[k], rates.time_s(tick), f"law {guidance.law_name} commanded a non-finite turn rate or speed (u = {u[k]}, v = {v[k]})")
-            if failure is not None:
-                recorder.failed(tick, failure)
-                ended_by = "failure"
-            break
+    try:
+        while True:
+            why = flight.fly()
+            if why == ADVANCE:
+                done = int(ctl[TICK]) - step_ticks
+                if history is not None:
+                    history.add(done, world.observe(), Command(*command), flight.active)
+                world.state = fleet.fly(u_applied, v_applied, step_ticks)
+                world.tick = done + step_ticks
+                if progress is not None and done % report_every_ticks == 0:
+                    progress(done / rates.duration_ticks)
+            elif why == BANK:
+                flight.report_episodes(flight.closing[: ctl[N_CLOSING]], closed=True)
+            elif why == SEPARATION:
+                m = int(ctl[N_OBSERVED])
+                oi, oj, ok = flight.pairs[0][:m], flight.pairs[1][:m], flight.pairs[3][:m]
+                buf = separation._buffers
+                separation.handle_events(int(ctl[TICK]), ok, oi, oj, buf[0], buf[1][: ctl[N_ENTERING]], buf[2][: ctl[N_STARTED]], buf[3][: ctl[N_ENDED]])
+                if separation.events:
+                    ctl[EVENTS_PENDING] = 1
+            elif why == ARRIVAL:
+                recorder.arrived(int(ctl[TICK]), flight.newly.copy())
+            elif why == FLUSH:
+                sync_rows()
+            elif why == EVENTS:
+                recorder.events(int(ctl[TICK]), separation)
+            else:
+                tick = int(ctl[TICK])
+                if why == ALL_ARRIVED:
+                    recorder.arrived(tick, flight.newly.copy())
+                    ended_by = "all arrived"
+                sync_rows()
+                if why == DIVERGED:
+                    k, cause = world.failure(world.observe())
+                    failure = Failure(ids[k], rates.time_s(tick), cause)
+                elif why == LAW_FAILED:
+                    k = int(ctl[BAD])
+                    u, v = command[0], command[1]
+                    failure = Failure(ids[k], rates.time_s(tick), f"law {guidance.law_name} commanded a non-finite turn rate or speed (u = {u[k]}, v = {v[k]})")
+                if failure is not None:
+                    recorder.failed(tick, failure)
+                    ended_by = "failure"
+                break
+    except BaseException:  # interrupted (or failed) between two calls: the rows written so far are the collector's
+        if flight.rows_on:
+            rows.k = int(ctl[ROW])
+        raise
     flight.write_back()
     ended_tick = int(ctl[PREV_TICK]) if ctl[STARTED] else 0
     empty = np.zeros(0, dtype=np.int64)
