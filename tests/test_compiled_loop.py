@@ -26,7 +26,7 @@ from harness.sim import compiled_loop, compiled_sixdof, kernels
 from harness.sim.loop import simulate
 from harness.sim.setup import prepare_run
 
-from conftest import SCENARIOS
+from conftest import SCENARIOS, cli
 
 PATHS = kernels.PATHS
 SHIPPED = sorted(p.relative_to(SCENARIOS).with_suffix("").as_posix() for p in (*SCENARIOS.glob("*.toml"), *SCENARIOS.glob("encounters/*.toml")))
@@ -293,3 +293,11 @@ def test_sixdof_bank_limit_exceedances_agree(monkeypatch):
 
     spec = assert_sixdof_paths_agree(bench_setup(6, "aerosonde", 4.0), monkeypatch)
     assert any(a["bank_limit_exceedances"] for a in spec[1]["agents"])
+
+
+def test_an_unknown_path_in_the_environment_is_bad_input_before_anything_is_written(tmp_path, monkeypatch):
+    monkeypatch.setenv("HARNESS_KERNELS", "fast")
+    code, _, err = cli("run", SCENARIOS / "paper_head_on.toml", "--out", tmp_path / "out", "--no-record")
+    assert code == 2 and "Traceback" not in err
+    assert "HARNESS_KERNELS" in err and "one of compiled, step, numpy" in err
+    assert not (tmp_path / "out").exists()

@@ -9,6 +9,7 @@ zero included, which np.array_equal would let through.
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -321,5 +322,21 @@ def test_wrap_is_numpys_remainder_bit_for_bit():
     x = np.concatenate([edges, near, rng.uniform(-20, 20, 200_000), rng.normal(0, 1e6, 10_000), rng.uniform(-1e-12, 1e-12, 1000)])
     got = np.empty_like(x)
     wrap_all(x, got)
-    expected = wrap_angle(x)
+    with np.errstate(invalid="ignore"):  # inf and NaN in, NaN out, as numpy says
+        expected = wrap_angle(x)
     assert got.tobytes() == expected.tobytes()
+
+
+def test_the_kernels_cache_lives_in_a_folder_named_by_their_sources():
+    """numba's cache checks only the compiled function's own file: a kernel calling another
+    module's kernel would keep a stale callee. The cache folder is named by a hash of every
+    source of controllers/ and harness/sim/, so a change to any of them starts afresh."""
+    import numba
+
+    from harness.sim import numba_cache
+    from harness.sim.separation import _observe_pairs
+
+    folder = numba_cache.cache_dir()
+    assert folder.name == f"numba-{numba_cache.sources_digest()}"
+    assert numba.config.CACHE_DIR == str(folder)
+    assert Path(_observe_pairs._cache._cache_path).is_relative_to(folder)

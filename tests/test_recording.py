@@ -389,8 +389,11 @@ def test_large_fleet_is_drawn_with_fleet_level_entities(large_fleet):
     assert {"/world/fleet", "/world/trails", "/world/paths", "/world/routes", "/world/routes/waypoints", "/events"} <= entities
     assert {f"/plots/fleet/{name}" for name in ("min_margin", "flying", "avoiding", "intruded")} <= entities
     assert not [e for e in entities if e.startswith(("/world/aircraft", "/world/zones", "/world/sensors", "/plots/speed", "/pairs"))]
-    # the large-fleet default: 5 Hz, every 4th law step; stated in the file
-    assert _property(path, "recording") == {"rate_hz": 5.0, "every_ticks": 24, "layout": "fleet", "trail_s": 4.0}
+    # the large-fleet default rate (law steps at 20 Hz, ticks at 120 Hz), stated in the file
+    from harness.flight import FLEET_RECORD_HZ
+
+    every = 6 * (20 // FLEET_RECORD_HZ)
+    assert _property(path, "recording") == {"rate_hz": 120 / every, "every_ticks": every, "layout": "fleet", "trail_s": 4.0}
     assert _trail_overrides(path) == {"/world/trails": ("sim_time", -4 * 10**9, 0)}
     assert summary.time.ended_s == 20.0  # nobody arrives in 20 s: every sample holds the whole fleet
 
@@ -398,11 +401,13 @@ def test_large_fleet_is_drawn_with_fleet_level_entities(large_fleet):
 def test_large_fleet_points_are_the_flying_agents_coloured_by_state(large_fleet):
     from harness.recording.world import FLEET_COLOURS
 
+    from harness.flight import FLEET_RECORD_HZ
+
     path, _, frame, setup = large_fleet
     t, positions = _column(path, "/world/fleet", "Points3D:positions")
     _, colours = _column(path, "/world/fleet", "Points3D:colors")
-    assert len(t) == 20 * 5 + 1
-    np.testing.assert_allclose(np.diff(t), 0.2, atol=1e-9)  # sim_time's nanosecond rounding
+    assert len(t) == 20 * FLEET_RECORD_HZ + 1  # 20 s at the default rate, both ends
+    np.testing.assert_allclose(np.diff(t), 1 / FLEET_RECORD_HZ, atol=1e-9)  # sim_time's nanosecond rounding
     packed = [int.from_bytes(bytes(c), "big") for c in FLEET_COLOURS]  # Rerun's RGBA as one u32
     seen = {"avoiding": 0, "intruded": 0}
     for time_s, points, colour in zip(t, positions, colours):
@@ -440,4 +445,4 @@ def test_large_fleet_events_and_paths(large_fleet):
     last = frame[frame.tick == frame.tick.max()].sort_values("agent")[["east_m", "north_m"]].to_numpy()
     assert len(strips) == 80
     np.testing.assert_allclose(np.array([s[-1][:2] for s in strips]), last, atol=1e-3)
-    assert min(len(s) for s in strips) > 20  # a trail point every sample at 5 Hz for 20 s, and the end
+    assert min(len(s) for s in strips) > 20  # a trail point every sample (the default rate, 20 s), and the end

@@ -48,6 +48,7 @@ class WorldRecorder:
         self.n = agents.n
         self.fleet = is_fleet(self.n)
         self.radius_m = np.asarray(agents.radius_m, dtype=float)
+        self.uniform_radius = bool(self.n) and bool(np.all(self.radius_m == self.radius_m[0]))
         self.altitude_m = setup.altitude_m
         self.sixdof_names = setup.mode != "unicycle"  # 6-DOF plots (bank, altitude) exist in this recording
         self.limit_name = "turn-rate limit" if setup.mode == "unicycle" else "turn-rate or bank limit"
@@ -89,6 +90,8 @@ class WorldRecorder:
             # the trail's look, once: its positions are the only per-sample data
             colour = GHOST_COLOUR if self.ghost else [255, 255, 255, 110]
             st.log(f"{self.prefix}/trails", rr.Points3D.from_fields(radii=[r_min * 0.25], colors=[colour]), static=True)
+            if self.uniform_radius:  # one radius for every aircraft: logged once, not with every point
+                st.log(f"{self.prefix}/fleet", rr.Points3D.from_fields(radii=[float(self.radius_m[0])]), static=True)
             return
         alpha = math.radians(scenario.sensing.alpha_s_deg)
         st.set_time("sim_time", duration=0.0)
@@ -114,6 +117,20 @@ class WorldRecorder:
             st.log(f"{self.prefix}/trails/{agent}", rr.LineStrips3D.from_fields(radii=[r * 0.02], colors=[colour]), static=True)
         if not self.ghost:
             st.log("plots/separation", rr.SeriesLines(widths=[1.5]), static=True)
+
+    @property
+    def needs(self):
+        """The fields of the loop's rows this recorder draws (None: all of them)."""
+        return ("east_m", "north_m", "altitude_m", *_FLEET_COLUMNS) if self.fleet else None
+
+    @property
+    def block_steps(self):
+        """Law steps per block of rows the recorder wants at most: when it records faster than the
+        law, its samples between law steps wait for their block, so blocks stay near BLOCK samples."""
+        law_every = self.rec.setup.rates.law_every_ticks
+        if self.every_ticks >= law_every:
+            return None
+        return max(1, BLOCK * self.every_ticks // law_every)
 
     # -- what the loop hands in ---------------------------------------------
     def block(self, steps):
@@ -257,11 +274,9 @@ class WorldRecorder:
         rows = active.any(axis=1)
         if rows.any():
             counts = active[rows].sum(axis=1)
-            points = rr.Points3D.columns(
-                positions=pos[rows][active[rows]].astype(np.float32),
-                colors=(np.array([GHOST_COLOUR], dtype=np.uint8)[np.zeros_like(state)] if self.ghost else FLEET_COLOURS[state])[rows][active[rows]],
-                radii=np.broadcast_to(self.radius_m, active.shape)[rows][active[rows]].astype(np.float32),
-            )
+            colours = (np.array([GHOST_COLOUR], dtype=np.uint8)[np.zeros_like(state)] if self.ghost else FLEET_COLOURS[state])[rows][active[rows]]
+            radii = None if self.uniform_radius else np.broadcast_to(self.radius_m, active.shape)[rows][active[rows]].astype(np.float32)
+            points = rr.Points3D.columns(positions=pos[rows][active[rows]].astype(np.float32), colors=colours, radii=radii)
             st.send_columns(f"{self.prefix}/fleet", indexes=time_columns(tick[rows], self.tick_rate_hz), columns=points.partition(counts))
         trail = on_trail & rows
         if trail.any():

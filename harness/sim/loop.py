@@ -151,7 +151,9 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     recorder = recorder or NullRecorder(step_ticks)
     history = Trace() if trace else NoTrace()
     consumers = (recorder.block,) if hasattr(recorder, "block") else ()
-    rows = SeriesCollector(setup, kind, series, consumers) if series is not None or records else NoSeries()
+    # without a series the rows are the recorder's: only the fields it draws, in blocks it can hold
+    needs, block_steps = getattr(recorder, "needs", None), getattr(recorder, "block_steps", None)
+    rows = SeriesCollector(setup, kind, series, consumers, needs, block_steps, recorder.every_ticks) if series is not None or records else NoSeries()
     agents = AgentMonitor(a.n, rates.law_hz, setup.flown.blocked, reversal_threshold_rad_s(setup), compiled=compiled)
     try:
         world = make_world(setup, kind, compiled)

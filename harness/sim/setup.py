@@ -20,6 +20,7 @@ from harness.config.profiles import Profile
 from harness.config.scaling import Scaling, cruise_altitude_m, physical_scenario, scaling_of
 from harness.config.scenario import MODES, WORLDS, Scenario
 from harness.config.schema import ConfigError, Problem
+from harness.sim import kernels
 
 
 @dataclass(frozen=True)
@@ -201,6 +202,7 @@ def prepare_run(scenario: Scenario, mode: str = "unicycle", source: str = "", ov
     """Validate ``scenario`` for ``mode`` and derive the run; raise ConfigError on what it cannot fly."""
     if mode not in MODES:
         raise ValueError(f"mode {mode!r}: expected one of {', '.join(MODES)}")
+    kernels.path()  # a bad HARNESS_KERNELS is refused here, before anything is written
     aircraft = mode != "unicycle"
     scaling = scaling_of(scenario) if aircraft else None
     flown = _flown(scenario, mode, source or scenario.name, scaling)

@@ -22,6 +22,19 @@ _FIELDS = (
 )
 
 
+# where add() takes each field from: the observation, or the command (NaN without one)
+_FROM_OBS = (
+    ("east_m", lambda o: o.position_m[:, 0]), ("north_m", lambda o: o.position_m[:, 1]), ("theta_rad", lambda o: o.theta_rad),
+    ("speed_mps", lambda o: o.speed_mps), ("turn_rate_rad_s", lambda o: o.turn_rate_rad_s), ("bank_rad", lambda o: o.bank_rad),
+    ("altitude_m", lambda o: o.altitude_m), ("load_factor_g", lambda o: o.load_factor), ("yaw_rad", lambda o: o.yaw_rad),
+    ("pitch_rad", lambda o: o.pitch_rad),
+)
+_FROM_COMMAND = (
+    ("u_cmd_rad_s", lambda c, u: c.u_rad_s), ("u_applied_rad_s", lambda c, u: u), ("speed_cmd_mps", lambda c, u: c.v_mps),
+    ("w_max", lambda c, u: c.w_max), ("theta_t_rad", lambda c, u: c.theta_t_rad),
+)
+
+
 @dataclass(frozen=True, eq=False)
 class StepBlock:
     """A block of law steps as the loop saw them, handed to the collector's consumers (the
@@ -47,9 +60,15 @@ class NoSeries:
 class SeriesCollector:
     """One world's rows, buffered in blocks of :data:`ROWS_PER_GROUP` rows and handed to ``sink``."""
 
-    def __init__(self, setup, kind: str, sink=None, consumers=()):
+    def __init__(self, setup, kind: str, sink=None, consumers=(), fields=None, block_steps=None, sample_every_ticks=None):
         """``sink``: where the rows go as time-series columns (None: nowhere); ``consumers``:
-        callables handed each block as a :class:`StepBlock` first."""
+        callables handed each block as a :class:`StepBlock` first; ``fields``: the names of
+        ``_FIELDS`` to keep when there is no sink (None: all), so that a recorder drawing a
+        few of them does not pay for copying the rest at every law step; ``block_steps``: at
+        most this many law steps per block (a recorder holding samples between law steps
+        until their block arrives bounds its memory so); ``sample_every_ticks``: with ``fields``
+        and no sink, the margins are computed only at these ticks (NaN between: the recorder
+        reads them only there)."""
         a = setup.agents
         self.kind = kind
         self.sink = sink
@@ -61,42 +80,43 @@ class SeriesCollector:
         self.world_code = WORLD_NAMES.index(kind)
         self.sixdof = kind == "6dof"
         self.steps = max(1, ROWS_PER_GROUP // max(self.n, 1))  # law steps per block
+        if block_steps is not None:
+            self.steps = max(1, min(self.steps, block_steps))
         self.tick = np.zeros(self.steps, dtype=np.int64)
         self.active = np.zeros((self.steps, self.n), dtype=bool)
         self.limited = np.zeros((self.steps, self.n), dtype=bool)
-        self.values = {name: np.full((self.steps, self.n), np.nan) for name, only_6dof in _FIELDS if self.sixdof or not only_6dof}
+        kept = None if sink is not None or fields is None else set(fields)
+        self.values = {
+            name: np.full((self.steps, self.n), np.nan) for name, only_6dof in _FIELDS
+            if (self.sixdof or not only_6dof) and (kept is None or name in kept)
+        }
+        v = self.values
+        self._from_obs = [(v[name], get) for name, get in _FROM_OBS if name in v]
+        self._from_command = [(v[name], get) for name, get in _FROM_COMMAND if name in v]
+        self._margin = v.get("margin_m")
+        # the nearest margins (a pass over the step's pairs) only where a recorder without a series samples
+        self.margin_every_ticks = sample_every_ticks if sink is None and fields is not None else None
         self.k = 0  # steps in the current block
 
     def add(self, tick: int, obs, active, pairs, command=None, u_applied_rad_s=None, limited=False):
         """The state at law step ``tick``: ``active`` and ``pairs`` (i, j, centre distance) as the
         separation monitor saw them; ``command`` and the command within the envelope, None at the last step;
         ``limited``: where the limit cut the command over the interval that ended here."""
-        k, v = self.k, self.values
+        k = self.k
         self.tick[k] = tick
         self.active[k] = active
         self.limited[k] = limited
-        v["east_m"][k] = obs.position_m[:, 0]
-        v["north_m"][k] = obs.position_m[:, 1]
-        v["theta_rad"][k] = obs.theta_rad
-        v["speed_mps"][k] = obs.speed_mps
-        v["turn_rate_rad_s"][k] = obs.turn_rate_rad_s
+        for out, get in self._from_obs:
+            out[k] = get(obs)
         if command is None:
-            for name in ("u_cmd_rad_s", "u_applied_rad_s", "speed_cmd_mps", "w_max", "theta_t_rad"):
-                v[name][k] = np.nan
+            for out, _ in self._from_command:
+                out[k] = np.nan
         else:
-            v["u_cmd_rad_s"][k] = command.u_rad_s
-            v["u_applied_rad_s"][k] = u_applied_rad_s
-            v["speed_cmd_mps"][k] = command.v_mps
-            v["w_max"][k] = command.w_max
-            v["theta_t_rad"][k] = command.theta_t_rad
-        i, j, distance_m = pairs
-        _nearest_margin(i, j, distance_m, self.radius_m, v["margin_m"][k])
-        if self.sixdof:
-            v["bank_rad"][k] = obs.bank_rad
-            v["altitude_m"][k] = obs.altitude_m
-            v["load_factor_g"][k] = obs.load_factor
-            v["yaw_rad"][k] = obs.yaw_rad
-            v["pitch_rad"][k] = obs.pitch_rad
+            for out, get in self._from_command:
+                out[k] = get(command, u_applied_rad_s)
+        if self._margin is not None and (self.margin_every_ticks is None or tick % self.margin_every_ticks == 0):
+            i, j, distance_m = pairs
+            _nearest_margin(i, j, distance_m, self.radius_m, self._margin[k])
         self.k += 1
         if self.k == self.steps:
             self._flush()

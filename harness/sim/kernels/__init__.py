@@ -30,7 +30,9 @@ def path() -> str:
     """The path runs take now: ``$HARNESS_KERNELS``, default "compiled"."""
     chosen = os.environ.get(ENVIRONMENT, "compiled") or "compiled"
     if chosen not in PATHS:
-        raise ValueError(f"{ENVIRONMENT}={chosen!r}: expected one of {', '.join(PATHS)}")
+        from harness.config.schema import ConfigError, Problem
+
+        raise ConfigError("the environment", [Problem(ENVIRONMENT, chosen, f"one of {', '.join(PATHS)}")])
     return chosen
 
 
