@@ -3,9 +3,11 @@
 Every figure is CPU time of this process (``time.process_time``) with wall
 time beside it; every comparison is a ratio of CPU times taken in one
 process, the runs compared alternating so that a shared machine's noise hits
-both alike, each the best of ``repeats``. Setup (scenario validation, model
-load, trim) is excluded. Every target is printed beside its figure with
-PASS or MISS.
+both alike, each the best of ``repeats``. Scenario validation is excluded
+everywhere; throughputs and the 6-DOF ratios time the loop alone (no model
+load, trim or summary), while the recording's overhead compares whole runs
+(``harness.flight.fly``, the same setup in both). Every target is printed
+beside its figure with PASS or MISS.
 
 - ``unicycle``: agent-law-steps per CPU second at fleet sizes up to
   thousands, with and without recording, the fitted scaling exponent, peak
@@ -214,16 +216,17 @@ def bench_unicycle(sizes=None, duration_s: float | None = None, repeats: int = 3
     sizes = tuple(sizes or UNICYCLE_SIZES)
     out(f"unicycle benchmark: random airspace at the paper's density, best of {repeats}, each size in a fresh process; "
         "CPU time with wall in brackets: of the loop alone (the throughput's), and of the whole run (loop and summary) "
-        "plain and recorded at the default rate, alternating")
+        "plain and recorded at the default rate, alternating (the recorded throughput is the whole recorded run's)")
     out("  agent-law-steps: law commands computed for agents still flying; peak MiB: the measuring process's own ru_maxrss "
         "after its plain runs, before any recording (interpreter and libraries included: 'at start' is after the imports, before the scenario)")
     results = [_in_fresh_process(n, duration_s or UNICYCLE_DURATION_S.get(n, 5.0), repeats) for n in sizes]
-    headers = ("agents", "sim s", "law steps", "loop CPU s (wall)", "agent-law-steps/s", "run CPU s (wall)", "recorded CPU s (wall)", "rec/plain",
+    headers = ("agents", "sim s", "law steps", "loop CPU s (wall)", "agent-law-steps/s", "run CPU s (wall)", "recorded CPU s (wall)",
+               "recorded agent-law-steps/s", "rec/plain",
                "peak MiB", "at start", "recorded peak", "target")
     rows = []
     for r in results:
         if "refused" in r:
-            rows.append((str(r["n"]), "-", "-", "refused", "-", "-", "-", "-", "-", "-", "-", r["refused"][:100]))
+            rows.append((str(r["n"]), "-", "-", "refused", "-", "-", "-", "-", "-", "-", "-", "-", r["refused"][:100]))
             continue
         rate = r["agent_law_steps"] / r["loop_cpu_s"]
         targets = []
@@ -236,7 +239,8 @@ def bench_unicycle(sizes=None, duration_s: float | None = None, repeats: int = 3
         rows.append((
             str(r["n"]), f"{r['duration_s']:g}", str(r["law_steps"]), f"{r['loop_cpu_s']:.4f} ({r['loop_wall_s']:.4f})", f"{rate:.3g}",
             f"{r['plain_cpu_s']:.3f} ({r['plain_wall_s']:.3f})",
-            f"{r['recorded_cpu_s']:.3f} ({r['recorded_wall_s']:.3f})", f"{r['recorded_cpu_s'] / r['plain_cpu_s']:.2f}",
+            f"{r['recorded_cpu_s']:.3f} ({r['recorded_wall_s']:.3f})", f"{r['agent_law_steps'] / r['recorded_cpu_s']:.3g}",
+            f"{r['recorded_cpu_s'] / r['plain_cpu_s']:.2f}",
             f"{r['peak_rss_mib']:.0f}", f"{r['start_rss_mib']:.0f}", f"{r['recorded_peak_rss_mib']:.0f}", "; ".join(targets) or "-",
         ))
     from harness.output.tables import text_table

@@ -55,6 +55,8 @@ def test_a_five_thousand_agent_run_keeps_state_per_pair_that_came_near():
     assert not monitor.dense and run.ended_by == "duration"
     result = world_result(run)
     # one record per pair ever observed, each with its own slot; a few per agent, not N (N - 1) / 2
+    # (at the paper's density about 7 others lie within sensing range of each, 3.5 pairs per agent at a
+    # time, more over a run as agents move: between 2 and 10 per agent)
     assert len(result.pairs) == monitor._n_slots and 2 * n < len(result.pairs) < 10 * n
     # slots: room for at most twice the pairs ever observed plus those of one step (doubling)
     assert monitor._slot_key.shape[0] <= 4 * monitor._n_slots

@@ -112,7 +112,7 @@ class Guidance:
         )
         self.leg = np.array(self.leg, dtype=np.int64)
         self._newly = np.zeros(n, dtype=bool)
-        self.ring = self._ring(min(n * (n - 1), 64))
+        self.ring = self._ring(min(n * (n - 1), 64))  # first room for 64 perceptions per step (every directed pair of 8 agents), grown when short
 
     def _ring(self, capacity: int, keep=None):
         """Perception buffers of ``capacity`` directed pairs per kept step (``keep``: the ring to copy)."""

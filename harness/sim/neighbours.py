@@ -37,7 +37,8 @@ class NeighbourFinder:
         self.dense = n_agents <= DENSE_MAX_AGENTS
         self._buffers = None  # (i, j, distance) for every pair, allocated by the first dense call
         self._grid = None  # the cell list's work arrays, allocated by the first sparse call
-        # the cell list's pairs (i, j, distance), and the same room for them in cell order
+        # the cell list's pairs (i, j, distance), and the same room for them in cell order; first
+        # sized for about 4 neighbours per agent in range (the paper's density has fewer), grown when short
         self._found = self._pair_buffers(max(4 * n_agents, 16))
         self._scratch = self._pair_buffers(max(4 * n_agents, 16))
 

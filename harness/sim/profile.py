@@ -148,16 +148,14 @@ def _numpy_law_step(guidance, obs, pairs, step, active, nav, spent, t_start):
 
 
 def compiled_loop_time(setup) -> float:
-    """CPU seconds of one whole compiled-loop flight of ``setup`` (no series, no recorder)."""
+    """CPU seconds of the compiled loop over ``setup`` (no series, no recorder; its setup excluded)."""
     from harness.sim import kernels
 
     saved = os.environ.get(kernels.ENVIRONMENT)
     os.environ[kernels.ENVIRONMENT] = "compiled"
     try:
         simulate(setup, "unicycle")  # compiled (or loaded from the cache) outside the timing
-        t0 = time.process_time()
-        simulate(setup, "unicycle")
-        return time.process_time() - t0
+        return simulate(setup, "unicycle").loop_cpu_s  # the loop alone, as the stages are timed
     finally:
         if saved is None:
             os.environ.pop(kernels.ENVIRONMENT)

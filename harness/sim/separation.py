@@ -27,7 +27,7 @@ from harness.sim.neighbours import DENSE_MAX_AGENTS, pair_index
 
 # Up to this many agents, every pair's state is kept (N (N - 1) / 2 entries per array).
 DENSE_MONITOR_MAX_AGENTS = DENSE_MAX_AGENTS
-FIRST_SLOTS = 1024  # slots of a sparse monitor before its first doubling
+FIRST_SLOTS = 1024  # slots of a sparse monitor before its first doubling (about 80 kB: a few steps' pairs of a 65-agent fleet)
 
 
 class SeparationMonitor:
