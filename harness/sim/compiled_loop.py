@@ -50,11 +50,13 @@ def eligible(kind: str, guidance, n_agents: int, trace: bool, recorder, step_tic
 
 
 @numba.njit(cache=True)
-def _row(rows, k, tick, world, flying, limited, command, u_applied):
-    """SeriesCollector.add: the state at ``tick`` into row ``k`` (``command`` None-like when
-    ``u_applied`` is empty: NaN for the command's columns). The margin is written by the caller."""
+def _row(rows, ctl, tick, world, flying, limited, command, u_applied, oi, oj, od, m, radius):
+    """SeriesCollector.add: the state at ``tick`` into the next row, ``ctl[ROW]`` (``command``
+    None-like when ``u_applied`` is empty: NaN for the command's columns), its margin over the
+    first ``m`` pairs (``oi``, ``oj``, ``od``); returns the number of rows written."""
     r_tick, r_active, r_limited, values = rows
     position, theta, speed, turn_rate = world[0], world[1], world[2], world[3]
+    k = ctl[ROW]
     r_tick[k] = tick
     for a in range(theta.shape[0]):
         r_active[k, a] = flying[a]
@@ -73,6 +75,9 @@ def _row(rows, k, tick, world, flying, limited, command, u_applied):
             values[SPEED_CMD][k, a] = command[1][a]
             values[W_MAX][k, a] = command[2][a]
             values[THETA_T][k, a] = command[3][a]
+    _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
+    ctl[ROW] = k + 1
+    return k + 1
 
 
 @numba.njit(cache=True)
@@ -92,7 +97,6 @@ def _fly(law, ctl, config, world, guidance, agents, approach, sep, pairs, rows):
     (min_distance, min_distance_3d, min_tick, approach_tick, intruding, start_tick, episode_min, no_3d,
      distance_buf, entering, started, ended) = sep
     oi, oj, od, ok, li, lj, ld = pairs
-    values = rows[3]
     steps = rows[0].shape[0]
     n = theta.shape[0]
     tick, phase = ctl[TICK], ctl[PHASE]
@@ -106,10 +110,7 @@ def _fly(law, ctl, config, world, guidance, agents, approach, sep, pairs, rows):
                     flying[a] = False
                 if rows_on:
                     m = _dense_pairs(position, seen, math.inf, oi, oj, od)
-                    k = ctl[ROW]
-                    _row(rows, k, tick, world, active, flying, command, no_command)
-                    _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                    ctl[ROW] = k + 1
+                    _row(rows, ctl, tick, world, active, flying, command, no_command, oi, oj, od, m, radius)
                 ctl[TICK], ctl[BAD] = tick, bad
                 return DIVERGED
             if ctl[STARTED] == 0:
@@ -140,10 +141,7 @@ def _fly(law, ctl, config, world, guidance, agents, approach, sep, pairs, rows):
                 seen[a] = limited_ticks[a] > 0 and flying[a]
             if tick == duration_ticks:
                 if rows_on:
-                    k = ctl[ROW]
-                    _row(rows, k, tick, world, flying, seen, command, no_command)
-                    _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                    ctl[ROW] = k + 1
+                    _row(rows, ctl, tick, world, flying, seen, command, no_command, oi, oj, od, m, radius)
                 ctl[TICK] = tick
                 return DURATION
             n_new = arrivals(position, leg, waypoint_arrays[0], waypoint_arrays[1], waypoint_arrays[2], waypoint_arrays[3], q_o, q_d, active, newly)
@@ -158,10 +156,7 @@ def _fly(law, ctl, config, world, guidance, agents, approach, sep, pairs, rows):
                     any_left = any_left or active[a]
                 if not any_left:  # everyone has left the airspace: nothing left to observe
                     if rows_on:
-                        k = ctl[ROW]
-                        _row(rows, k, tick, world, flying, seen, command, no_command)
-                        _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                        ctl[ROW] = k + 1
+                        _row(rows, ctl, tick, world, flying, seen, command, no_command, oi, oj, od, m, radius)
                     ctl[TICK] = tick
                     return ALL_ARRIVED
                 ctl[N_LAW] = _dense_pairs(position, active, math.inf, li, lj, ld)
@@ -182,10 +177,7 @@ def _fly(law, ctl, config, world, guidance, agents, approach, sep, pairs, rows):
                 if rows_on:  # the step the law failed at, without its command
                     for a in range(n):
                         seen[a] = False
-                    k = ctl[ROW]
-                    _row(rows, k, tick, world, flying, seen, command, no_command)
-                    _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                    ctl[ROW] = k + 1
+                    _row(rows, ctl, tick, world, flying, seen, command, no_command, oi, oj, od, m, radius)
                 ctl[TICK], ctl[BAD] = tick, bad
                 return LAW_FAILED
             observe_law(active, command[0], command[2], command[4], command[5], rule, law_state)
@@ -194,11 +186,7 @@ def _fly(law, ctl, config, world, guidance, agents, approach, sep, pairs, rows):
             if rows_on:
                 for a in range(n):
                     seen[a] = limited_ticks[a] > 0 and active[a]
-                k = ctl[ROW]
-                _row(rows, k, tick, world, flying, seen, command, u_applied)
-                _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                ctl[ROW] = k + 1
-                if k + 1 == steps:
+                if _row(rows, ctl, tick, world, flying, seen, command, u_applied, oi, oj, od, m, radius) == steps:
                     ctl[TICK], ctl[PHASE] = tick, phase
                     return FLUSH
         if phase == AFTER_ROWS:

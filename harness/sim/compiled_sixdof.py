@@ -87,12 +87,13 @@ def state_arrays(s) -> tuple:
 
 
 @numba.njit(cache=True)
-def _row(rows, k, tick, position, theta, state, flying, limited, command, u_applied):
-    """SeriesCollector.add (6-DOF): the state at ``tick`` into row ``k`` (``command``
-    None-like when ``u_applied`` is empty: NaN for the command's columns). The margin is
-    written by the caller."""
+def _row(rows, ctl, tick, position, theta, state, flying, limited, command, u_applied, oi, oj, od, m, radius):
+    """SeriesCollector.add (6-DOF): the state at ``tick`` into the next row, ``ctl[ROW]``
+    (``command`` None-like when ``u_applied`` is empty: NaN for the command's columns), its
+    margin over the first ``m`` pairs (``oi``, ``oj``, ``od``); returns the number of rows written."""
     r_tick, r_active, r_limited, values = rows
     altitude, yaw, airspeed, bank, pitch, turn_rate, load_factor = state[1], state[4], state[5], state[6], state[7], state[8], state[9]
+    k = ctl[ROW]
     r_tick[k] = tick
     for a in range(theta.shape[0]):
         r_active[k, a] = flying[a]
@@ -116,6 +117,9 @@ def _row(rows, k, tick, position, theta, state, flying, limited, command, u_appl
         values[LOAD_FACTOR][k, a] = load_factor[a]
         values[YAW][k, a] = yaw[a]
         values[PITCH][k, a] = pitch[a]
+    _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
+    ctl[ROW] = k + 1
+    return k + 1
 
 
 @numba.njit(cache=True)
@@ -144,7 +148,6 @@ def _fly(law_address, ctl, state, raw, flight):
     (min_distance, min_distance_3d, min_tick, approach_tick, intruding, start_tick, episode_min,
      distance_buf, entering, started, ended) = sep
     oi, oj, od, ok, li, lj, ld = pairs
-    values = rows[3]
     steps = rows[0].shape[0]
     n = theta.shape[0]
     law = law_at(law_address)
@@ -164,10 +167,7 @@ def _fly(law_address, ctl, state, raw, flight):
                     flying[a] = False
                 if rows_on:
                     m = _dense_pairs(position, seen, math.inf, oi, oj, od)
-                    k = ctl[ROW]
-                    _row(rows, k, tick, position, theta, state, active, flying, command, no_command)
-                    _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                    ctl[ROW] = k + 1
+                    _row(rows, ctl, tick, position, theta, state, active, flying, command, no_command, oi, oj, od, m, radius)
                 ctl[TICK] = tick
                 return DIVERGED
             if ctl[STARTED] == 0:
@@ -207,10 +207,7 @@ def _fly(law_address, ctl, state, raw, flight):
                 seen[a] = limited_ticks[a] > 0 and flying[a]
             if tick == duration_ticks:
                 if rows_on:
-                    k = ctl[ROW]
-                    _row(rows, k, tick, position, theta, state, flying, seen, command, no_command)
-                    _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                    ctl[ROW] = k + 1
+                    _row(rows, ctl, tick, position, theta, state, flying, seen, command, no_command, oi, oj, od, m, radius)
                 ctl[TICK] = tick
                 return DURATION
             n_new = arrivals(position, leg, waypoint_arrays[0], waypoint_arrays[1], waypoint_arrays[2], waypoint_arrays[3], q_o, q_d, active, newly)
@@ -225,10 +222,7 @@ def _fly(law_address, ctl, state, raw, flight):
                     any_left = any_left or active[a]
                 if not any_left:  # everyone has left the airspace: nothing left to observe
                     if rows_on:
-                        k = ctl[ROW]
-                        _row(rows, k, tick, position, theta, state, flying, seen, command, no_command)
-                        _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                        ctl[ROW] = k + 1
+                        _row(rows, ctl, tick, position, theta, state, flying, seen, command, no_command, oi, oj, od, m, radius)
                     ctl[TICK] = tick
                     return ALL_ARRIVED
                 ctl[N_LAW] = _dense_pairs(position, active, math.inf, li, lj, ld)
@@ -249,10 +243,7 @@ def _fly(law_address, ctl, state, raw, flight):
                 if rows_on:  # the step the law failed at, without its command
                     for a in range(n):
                         seen[a] = False
-                    k = ctl[ROW]
-                    _row(rows, k, tick, position, theta, state, flying, seen, command, no_command)
-                    _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                    ctl[ROW] = k + 1
+                    _row(rows, ctl, tick, position, theta, state, flying, seen, command, no_command, oi, oj, od, m, radius)
                 ctl[TICK], ctl[BAD] = tick, bad
                 return LAW_FAILED
             observe_law(active, command[0], command[2], command[4], command[5], rule, law_state)
@@ -261,11 +252,7 @@ def _fly(law_address, ctl, state, raw, flight):
             if rows_on:
                 for a in range(n):
                     seen[a] = limited_ticks[a] > 0 and active[a]
-                k = ctl[ROW]
-                _row(rows, k, tick, position, theta, state, flying, seen, command, u_applied)
-                _nearest_margin(oi[:m], oj[:m], od[:m], radius, values[MARGIN][k])
-                ctl[ROW] = k + 1
-                if k + 1 == steps:
+                if _row(rows, ctl, tick, position, theta, state, flying, seen, command, u_applied, oi, oj, od, m, radius) == steps:
                     ctl[TICK], ctl[PHASE] = tick, phase
                     return FLUSH
         if phase == AFTER_ROWS:

@@ -223,6 +223,25 @@ class SeparationMonitor:
 
 
 @numba.njit(cache=True)
+def _closest_approach(q_prev, q, a, b):
+    """The closest approach of ``a`` and ``b``'s relative motion between the samples ``q_prev``
+    and ``q``: (its fraction of the interval, the horizontal distance then)."""
+    rx0, ry0 = q_prev[b, 0] - q_prev[a, 0], q_prev[b, 1] - q_prev[a, 1]
+    mx, my = (q[b, 0] - q[a, 0]) - rx0, (q[b, 1] - q[a, 1]) - ry0
+    t = -(rx0 * mx + ry0 * my) / max(mx * mx + my * my, 1e-300)
+    t = min(max(t, 0.0), 1.0)
+    cx, cy = rx0 + t * mx, ry0 + t * my
+    return t, np.sqrt(cx * cx + cy * cy)
+
+
+@numba.njit(cache=True)
+def _distance_3d(q3, a, b):
+    """The distance between ``a`` and ``b`` in 3-D at the sample ``q3``."""
+    dx, dy, dz = q3[b, 0] - q3[a, 0], q3[b, 1] - q3[a, 1], q3[b, 2] - q3[a, 2]
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@numba.njit(cache=True)
 def _observe_pairs(tick, ticks_since, k, i, j, q_prev, q, q3, has_3d, radius, approach_m,
                    min_distance, min_distance_3d, min_tick, approach_tick, intruding, start_tick, episode_min,
                    distance, entering, started, ended):
@@ -240,20 +259,13 @@ def _observe_pairs(tick, ticks_since, k, i, j, q_prev, q, q3, has_3d, radius, ap
     now = np.zeros(min_distance.shape[0], dtype=np.bool_)
     for e in range(k.shape[0]):
         a, b, p = i[e], j[e], k[e]
-        # closest approach of the relative motion between the two samples
-        rx0, ry0 = q_prev[b, 0] - q_prev[a, 0], q_prev[b, 1] - q_prev[a, 1]
-        mx, my = (q[b, 0] - q[a, 0]) - rx0, (q[b, 1] - q[a, 1]) - ry0
-        s = -(rx0 * mx + ry0 * my) / max(mx * mx + my * my, 1e-300)
-        s = min(max(s, 0.0), 1.0)
-        cx, cy = rx0 + s * mx, ry0 + s * my
-        d = np.sqrt(cx * cx + cy * cy)
+        s, d = _closest_approach(q_prev, q, a, b)
         distance[e] = d
         if d < min_distance[p]:
             min_distance[p] = d
             min_tick[p] = tick - ticks_since + s * ticks_since
         if has_3d:
-            dx, dy, dz = q3[b, 0] - q3[a, 0], q3[b, 1] - q3[a, 1], q3[b, 2] - q3[a, 2]
-            min_distance_3d[p] = min(min_distance_3d[p], np.sqrt(dx * dx + dy * dy + dz * dz))
+            min_distance_3d[p] = min(min_distance_3d[p], _distance_3d(q3, a, b))
         contact = radius[a] + radius[b]
         if d - contact <= approach_m:
             near[p] = True
@@ -342,20 +354,13 @@ def _observe_sparse_pairs(tick, ticks_since, k, i, j, q_prev, q, q3, has_3d, rad
                 start_tick[s] = 0
         now_slots[e, 0], now_slots[e, 1] = p, s
         seen[s] = sample
-        # closest approach of the relative motion between the two samples
-        rx0, ry0 = q_prev[b, 0] - q_prev[a, 0], q_prev[b, 1] - q_prev[a, 1]
-        mx, my = (q[b, 0] - q[a, 0]) - rx0, (q[b, 1] - q[a, 1]) - ry0
-        t = -(rx0 * mx + ry0 * my) / max(mx * mx + my * my, 1e-300)
-        t = min(max(t, 0.0), 1.0)
-        cx, cy = rx0 + t * mx, ry0 + t * my
-        d = np.sqrt(cx * cx + cy * cy)
+        t, d = _closest_approach(q_prev, q, a, b)
         distance[e] = d
         if d < min_distance[s]:
             min_distance[s] = d
             min_tick[s] = tick - ticks_since + t * ticks_since
         if has_3d:
-            dx, dy, dz = q3[b, 0] - q3[a, 0], q3[b, 1] - q3[a, 1], q3[b, 2] - q3[a, 2]
-            min_distance_3d[s] = min(min_distance_3d[s], np.sqrt(dx * dx + dy * dy + dz * dz))
+            min_distance_3d[s] = min(min_distance_3d[s], _distance_3d(q3, a, b))
         contact = radius[a] + radius[b]
         near = d - contact <= approach_m
         if near:
