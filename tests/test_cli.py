@@ -233,3 +233,22 @@ def test_a_second_signal_during_cleanup_does_not_cut_it_short(tmp_path):
 
     assert kept.is_file() and verify_rrd(kept) == 0
     assert not list(tmp_path.rglob("*.partial")) and not list(tmp_path.glob(".*"))  # nothing half-written left
+
+
+def test_a_signal_while_numba_compiles_interrupts_once_the_compiler_is_done():
+    """Raised inside numba's compiler the interrupt could land in one of its ctypes callbacks,
+    which would swallow it and fly the run to its end; so it is raised as the compiler finishes."""
+    import signal
+    import time
+
+    from numba.core.compiler_lock import global_compiler_lock
+
+    from harness.cli import Interrupted, interrupts
+
+    inside = []
+    with interrupts(), pytest.raises(Interrupted) as caught:
+        with global_compiler_lock:  # as while a kernel compiles or loads from the cache
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)  # the handler runs in here: it must not raise here
+            inside.append("not raised inside")
+    assert inside and caught.value.status == 128 + signal.SIGINT

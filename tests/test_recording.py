@@ -154,6 +154,10 @@ def test_normal_and_failed_runs_verify(tmp_path):
 def test_interrupted_run_leaves_a_complete_recording(tmp_path, sig):
     # a finished run first: its summary and recording must survive the interrupted one
     assert cli("run", SCENARIOS / "circle_swap_8.toml", "--out", tmp_path, *SET_FAST)[0] == 0
+    # and a short 6-DOF flight, so that the interrupted process loads its kernels from the cache
+    # (on a first run it would spend its first seconds compiling them, before flying anything)
+    warm = ("--mode", "6dof", "--no-record", "--set", "simulation.duration_s=0.5")
+    assert cli("run", SCENARIOS / "circle_swap_8.toml", "--out", tmp_path / "warm", *warm)[0] in (0, 1)  # 1: no arrival in 0.5 s
     run_dir = tmp_path / "circle_swap_8"
     before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
     proc = harness_popen("run", SCENARIOS / "circle_swap_8.toml", "--mode", "6dof", "--out", tmp_path)
