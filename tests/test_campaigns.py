@@ -87,7 +87,10 @@ def test_a_row_reruns_alone_from_its_command(tmp_path, monkeypatch):
 
 def test_an_interrupted_sweep_resumes_without_redoing_runs(tmp_path):
     path = _sweep_file(tmp_path, '"law.Ra_m" = [2.0, 3.0, 4.0]\n')  # 12 runs
-    proc = harness_popen("sweep", path, "--out", tmp_path, "--workers", "1")
+    # flown by the numpy specification (HARNESS_KERNELS=numpy), a run takes about half a second,
+    # so the interrupt lands mid-sweep (compiled, all twelve take under a second); the resumed
+    # and the fresh sweeps below fly compiled: their results must be the same bit for bit
+    proc = harness_popen("sweep", path, "--out", tmp_path, "--workers", "1", env={"HARNESS_KERNELS": "numpy"})
     runs = tmp_path / "small" / "runs"
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and len(list(runs.glob("*.json"))) < 3:

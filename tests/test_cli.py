@@ -216,7 +216,8 @@ def test_a_second_signal_during_cleanup_does_not_cut_it_short(tmp_path):
     import time
 
     run_dir = tmp_path / "circle_swap_8"
-    proc = harness_popen("run", SCENARIOS / "circle_swap_8.toml", "--mode", "6dof", "--out", tmp_path)
+    # the numpy specification flies it in several seconds: the signals land in flight
+    proc = harness_popen("run", SCENARIOS / "circle_swap_8.toml", "--mode", "6dof", "--out", tmp_path, env={"HARNESS_KERNELS": "numpy"})
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob(".circle_swap_8.*.staging/*.partial")) and time.monotonic() < deadline:
         time.sleep(0.05)

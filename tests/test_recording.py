@@ -154,17 +154,16 @@ def test_normal_and_failed_runs_verify(tmp_path):
 def test_interrupted_run_leaves_a_complete_recording(tmp_path, sig):
     # a finished run first: its summary and recording must survive the interrupted one
     assert cli("run", SCENARIOS / "circle_swap_8.toml", "--out", tmp_path, *SET_FAST)[0] == 0
-    # and a short 6-DOF flight, so that the interrupted process loads its kernels from the cache
-    # (on a first run it would spend its first seconds compiling them, before flying anything)
-    warm = ("--mode", "6dof", "--no-record", "--set", "simulation.duration_s=0.5")
-    assert cli("run", SCENARIOS / "circle_swap_8.toml", "--out", tmp_path / "warm", *warm)[0] in (0, 1)  # 1: no arrival in 0.5 s
     run_dir = tmp_path / "circle_swap_8"
     before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
-    proc = harness_popen("run", SCENARIOS / "circle_swap_8.toml", "--mode", "6dof", "--out", tmp_path)
+    # the numpy specification (HARNESS_KERNELS=numpy) flies it in several seconds, so that the
+    # signal lands in flight (compiled, the flight is over in about two; on a first run the
+    # kernels' compile would take the first seconds)
+    proc = harness_popen("run", SCENARIOS / "circle_swap_8.toml", "--mode", "6dof", "--out", tmp_path, env={"HARNESS_KERNELS": "numpy"})
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob(".circle_swap_8.*.staging/*.partial")) and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(1.5)  # well into the run (it takes about 8 s)
+    time.sleep(1.5)  # well into the run
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + sig and "Traceback" not in err
