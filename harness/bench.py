@@ -66,6 +66,13 @@ class Clock:
         self.wall_s = time.perf_counter() - self._wall
         self.cpu_s = time.process_time() - self._cpu
 
+    @classmethod
+    def of_loop(cls, run) -> "Clock":
+        """The loop's own times of a flown world (:class:`harness.sim.loop.WorldRun`): no setup, no summary."""
+        clock = cls()
+        clock.wall_s, clock.cpu_s = run.loop_wall_s, run.loop_cpu_s
+        return clock
+
 
 def verdict(passed: bool) -> str:
     return "PASS" if passed else "MISS"
@@ -118,10 +125,7 @@ def loop_clock(setup) -> Clock:
     """The loop alone of one plain run (:func:`harness.sim.loop.simulate`: no summary, no setup)."""
     from harness.sim.loop import simulate
 
-    run = simulate(setup, "unicycle")
-    clock = Clock()
-    clock.wall_s, clock.cpu_s = run.loop_wall_s, run.loop_cpu_s
-    return clock
+    return Clock.of_loop(simulate(setup, "unicycle"))
 
 
 def with_law_steps(setup, law_steps: int):
@@ -347,9 +351,7 @@ def harness_seconds(setup) -> Clock:
     result = simulate(setup, "6dof")
     if result.failure is not None:
         raise RuntimeError(f"benchmark run failed: {result.failure}")
-    clock = Clock()
-    clock.wall_s, clock.cpu_s = result.loop_wall_s, result.loop_cpu_s
-    return clock
+    return Clock.of_loop(result)
 
 
 def bench_6dof(sizes=None, aircraft=None, duration_s: float = 30.0, repeats: int = 3, out=print):

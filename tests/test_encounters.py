@@ -140,6 +140,7 @@ def test_encounters_of_thousands_of_agents_are_generated():
     circle = generate_agents(Encounter(kind="circle", n_agents=n, distance_m=10_000.0), 1, 1.0, 0.8, 1.0, problems)
     assert problems == [] and len(circle) == n  # 3.1 m between neighbours: no start touches another
     start = np.array([a["start_m"] for a in circle])
+    # on the circle: pytest's default rel 1e-6, as cos and sin of the track round the radius by an ulp or two
     assert np.linalg.norm(start, axis=1) == pytest.approx(np.full(n, 10_000.0))
     generate_agents(Encounter(kind="circle", n_agents=n, distance_m=40.0), 1, 1.0, 0.8, 1.0, problems)
     assert [p.key for p in problems] == ["encounter.n_agents"] and "apart" in problems[0].expected  # 1.3 cm apart

@@ -154,15 +154,28 @@ class Guidance:
         NaN or infinite turn rate or speed."""
         if self.kernel is not None:
             return self._compiled_command(q, theta, pairs, step, active)
+        perceived = self.perceive(q, theta, pairs, step)
+        return self.law_command(theta, self.target_heading(q), perceived, step, active)
+
+    # the numpy specification's stages, in command()'s order (harness.sim.profile times them apart)
+    def perceive(self, q, theta, pairs, step: int) -> Perception:
+        """What the law perceives at law step ``step``: the footprint, the sensor's errors, its latency."""
         i, j, dist = pairs
         near = dist <= self.sense_range_m  # cheap prefilter: only these can be sensed
         si, sj = i[near], j[near]
-        setup = self.law_setup
-        perception = sense(q, theta, self.agents.radius_m, np.concatenate((si, sj)), np.concatenate((sj, si)), setup.sensor)
+        perception = sense(q, theta, self.agents.radius_m, np.concatenate((si, sj)), np.concatenate((sj, si)), self.law_setup.sensor)
         self.measured.append(degrade(perception, self.errors, step))
-        perceived = self.measured[0] if len(self.measured) > self.latency_steps else NOTHING
+        return self.measured[0] if len(self.measured) > self.latency_steps else NOTHING
+
+    def target_heading(self, q) -> np.ndarray:
+        """The route's target heading theta_t at positions ``q``."""
         q_o, q_d = self.leg_ends
-        theta_t = target_heading(q, q_o, q_d, setup.navigation.Kp, setup.navigation.Rp_m)
+        navigation = self.law_setup.navigation
+        return target_heading(q, q_o, q_d, navigation.Kp, navigation.Rp_m)
+
+    def law_command(self, theta, theta_t, perceived: Perception, step: int, active) -> Command:
+        """The law's command on what is perceived, checked (see :meth:`command`)."""
+        setup = self.law_setup
         inputs = LawInputs(
             theta_rad=read_only(theta), theta_t_rad=read_only(theta_t), perception=read_only_perception(perceived),
             v_min_mps=self.v_band_mps[0], v_max_mps=self.v_band_mps[1],

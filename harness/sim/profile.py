@@ -16,13 +16,10 @@ import time
 
 import numpy as np
 
-from controllers.lawkit import LawInputs
-from controllers.navigation import target_heading
-from controllers.sensing import degrade, sense
 from harness.results.timeseries import MemorySink
 from harness.sim.agents import AgentMonitor
 from harness.sim.approach import ApproachLog
-from harness.sim.guidance import NOTHING, Command, Guidance, read_only, read_only_perception
+from harness.sim.guidance import Guidance
 from harness.sim.loop import Interval, reversal_threshold_rad_s, simulate
 from harness.sim.neighbours import NeighbourFinder
 from harness.sim.separation import SeparationMonitor
@@ -61,7 +58,6 @@ def _stages(setup, compiled: bool) -> dict[str, float]:
     finder = NeighbourFinder(a.n)
     rows = SeriesCollector(setup, "unicycle", MemorySink(setup))
     pair_range_m = math.inf if finder.dense else guidance.sense_range_m
-    nav = setup.law.navigation
     active, command, previous, n_steps = np.ones(a.n, dtype=bool), guidance.initial(), None, 0
     for tick in range(0, rates.duration_ticks, step_ticks):
         t0 = clock()
@@ -96,7 +92,7 @@ def _stages(setup, compiled: bool) -> dict[str, float]:
             t4 = clock()
             spent["law step"] += t4 - t3
         else:
-            command, t4 = _numpy_law_step(guidance, obs, pairs, step, active, nav, spent, t3)
+            command, t4 = _numpy_law_step(guidance, obs, pairs, step, active, spent, t3)
         agents.observe_law(active, command)
         t5 = clock()
         world.command(command.u_rad_s, command.v_mps)
@@ -115,31 +111,14 @@ def _stages(setup, compiled: bool) -> dict[str, float]:
     return out
 
 
-def _numpy_law_step(guidance, obs, pairs, step, active, nav, spent, t_start):
-    """Guidance.command's numpy path, its stages timed apart (the same calls, in its order)."""
+def _numpy_law_step(guidance, obs, pairs, step, active, spent, t_start):
+    """Guidance.command's numpy path, its stages (Guidance's own) timed apart, in its order."""
     clock = time.process_time
-    q, theta = obs.position_m, obs.theta_rad
-    law = guidance.law_setup
-    i, j, dist = pairs
-    near = dist <= guidance.sense_range_m
-    si, sj = i[near], j[near]
-    perception = sense(q, theta, guidance.agents.radius_m, np.concatenate((si, sj)), np.concatenate((sj, si)), law.sensor)
-    guidance.measured.append(degrade(perception, guidance.errors, step))
-    perceived = guidance.measured[0] if len(guidance.measured) > guidance.latency_steps else NOTHING
+    perceived = guidance.perceive(obs.position_m, obs.theta_rad, pairs, step)
     t1 = clock()
-    theta_t = target_heading(q, *guidance.leg_ends, nav.Kp, nav.Rp_m)
+    theta_t = guidance.target_heading(obs.position_m)
     t2 = clock()
-    inputs = LawInputs(
-        theta_rad=read_only(theta), theta_t_rad=read_only(theta_t), perception=read_only_perception(perceived),
-        v_min_mps=guidance.v_band_mps[0], v_max_mps=guidance.v_band_mps[1], K_per_s=nav.K_per_s, sensor=law.sensor,
-        time_s=step / guidance.law_hz, period_s=1.0 / guidance.law_hz,
-    )
-    u, v, w_max = guidance._checked(guidance._call(inputs, active), active)
-    edge = np.zeros(guidance.agents.n, dtype=bool)
-    edge[perceived.i[np.abs(perceived.bearing_rad) > np.pi / 2]] = True
-    from controllers.angles import wrap_angle
-
-    command = Command(u, v, w_max, theta_t, wrap_angle(theta_t - theta), edge)
+    command = guidance.law_command(obs.theta_rad, theta_t, perceived, step, active)
     t3 = clock()
     spent["sensing"] += t1 - t_start
     spent["target heading"] += t2 - t1

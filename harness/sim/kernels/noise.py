@@ -21,27 +21,31 @@ def _mix(z):
 
 
 @numba.njit(cache=True)
-def uniform5(c0, c1, c2, c3, c4):
-    """controllers.noise.uniform(c0, c1, c2, c3, c4)."""
-    h = np.uint64(0)
-    h = _mix(h ^ np.uint64(c0))
+def _hash5(c0, c1, c2, c3, c4):
+    """controllers.noise._hash of five coordinates, folded in order from 0."""
+    h = _mix(np.uint64(0) ^ np.uint64(c0))
     h = _mix(h ^ np.uint64(c1))
     h = _mix(h ^ np.uint64(c2))
     h = _mix(h ^ np.uint64(c3))
-    h = _mix(h ^ np.uint64(c4))
+    return _mix(h ^ np.uint64(c4))
+
+
+@numba.njit(cache=True)
+def _unit(h):
+    """The hash's top 53 bits as a uniform in [0, 1)."""
     return np.float64(h >> _S11) * _TWO_M53
 
 
 @numba.njit(cache=True)
+def uniform5(c0, c1, c2, c3, c4):
+    """controllers.noise.uniform(c0, c1, c2, c3, c4)."""
+    return _unit(_hash5(c0, c1, c2, c3, c4))
+
+
+@numba.njit(cache=True)
 def uniform6(c0, c1, c2, c3, c4, c5):
-    h = np.uint64(0)
-    h = _mix(h ^ np.uint64(c0))
-    h = _mix(h ^ np.uint64(c1))
-    h = _mix(h ^ np.uint64(c2))
-    h = _mix(h ^ np.uint64(c3))
-    h = _mix(h ^ np.uint64(c4))
-    h = _mix(h ^ np.uint64(c5))
-    return np.float64(h >> _S11) * _TWO_M53
+    """controllers.noise.uniform(c0, ..., c5): the five-coordinate hash folded once more."""
+    return _unit(_mix(_hash5(c0, c1, c2, c3, c4) ^ np.uint64(c5)))
 
 
 @numba.njit(cache=True)
