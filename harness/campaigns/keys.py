@@ -59,6 +59,15 @@ def fleet_digest(profiles) -> str:
     return digest(json.dumps([flown_profile(p) for p in profiles], sort_keys=True).encode())
 
 
+def run_key(base_digest: str, mode: str, overrides, aircraft_path=(), fleet: str | None = None) -> str:
+    """The key of one run of a base file with overrides: what a stored run must match to be reused
+    (with ``fleet``, the profiles its aircraft fly, :func:`fleet_digest`; None where none fly)."""
+    extra = [list(aircraft_path)] if aircraft_path else []  # keys of runs without them stay as they were
+    if fleet is not None:  # a unicycle run's key stays as it was: it reads no profile
+        extra.append({"profiles": fleet})
+    return digest(json.dumps([base_digest, mode, list(overrides), *extra]).encode())
+
+
 def stored_run(path: Path, key: str) -> dict | None:
     """The run stored at ``path`` if it is readable and of this ``key``; None otherwise (it is to be flown)."""
     try:

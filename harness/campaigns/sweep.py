@@ -15,7 +15,6 @@ The design is generated lazily, point by point: its size is known (and
 bounded) before anything is built.
 """
 
-import json
 import os
 import shlex
 from dataclasses import dataclass, field
@@ -23,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.campaigns.keys import digest, fleet_digest
+from harness.campaigns.keys import digest, fleet_digest, run_key
 from harness.config.files import read_table
 from harness.config.scenario import scenario_from_table
 from harness.config.schema import ABSENT, ConfigError, Problem, build, toml_literal
@@ -118,11 +117,7 @@ class Campaign:
         """What a stored run must match to be reused: the base file, the mode, the overrides (and
         the search directories, when given), and where aircraft fly the profiles they fly as
         flown (their tables, their models' files), wherever those were found."""
-        extra = [list(self.aircraft_path)] if self.aircraft_path else []  # keys of campaigns without them stay as they were
-        fleet = self.fleet_key(spec.point)
-        if fleet is not None:  # a unicycle campaign's keys stay as they were: its runs read no profile
-            extra.append({"profiles": fleet})
-        return digest(json.dumps([self.base_digest, self.mode, list(spec.overrides), *extra]).encode())
+        return run_key(self.base_digest, self.mode, spec.overrides, self.aircraft_path, self.fleet_key(spec.point))
 
     def command(self, spec: RunSpec) -> str:
         sets = " ".join(f"--set {shlex.quote(s)}" for s in spec.overrides)
