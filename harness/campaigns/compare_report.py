@@ -37,9 +37,23 @@ def _ratio(value, paired: int) -> str:
     return "n/a" if isinstance(value, float) and math.isnan(value) else (f"{value:+.3f}" if paired else "-")
 
 
+def _risk_volumes(laws) -> list[str]:
+    return [c[: -len("_risk_ratio")] for c in laws[0] if c.endswith("_risk_ratio")] if laws else []
+
+
+def _risk(p: dict, prefix: str = "") -> str:
+    """A risk ratio with its interval: ``0.12 [0.05, 0.31]``; n/a where the reference has no event."""
+    ratio = p[f"{prefix}risk_ratio"]
+    if math.isnan(ratio):
+        return "n/a"
+    return f"{ratio:.3g} [{p[f'{prefix}risk_ratio_low']:.3g}, {p[f'{prefix}risk_ratio_high']:.3g}]"
+
+
 def table(laws) -> str:
+    volumes = _risk_volumes(laws)
     header = ["law", "runs", "done", "LoS runs", f"rate <= ({CONFIDENCE:.0%})", "LoS", "margin min", "p5", "p50", "p95",
-              "severity", "conflicts", "IPR", "DEP", "route eff.", "arrived", "blocked max s", "turn-lim. max s"]
+              "severity", "conflicts", "IPR", "DEP", "route eff.", "arrived", "blocked max s", "turn-lim. max s",
+              f"risk ratio ({CONFIDENCE:.0%})", *(f"{v} risk ratio" for v in volumes)]
     body = []
     for p in laws:
         body.append([
@@ -48,6 +62,7 @@ def table(laws) -> str:
             cell(p["los_severity_mean"], ".3f"), str(p["conflicts"]), _ratio(p["ipr"], p["paired_encounters"]),
             _ratio(p["dep"], p["paired_encounters"]), cell(p["route_efficiency_mean"], ".3f"), cell(p["arrival_rate"], ".0%"),
             cell(p["blocked_max_s"], ".1f"), cell(p["turn_limited_max_s"], ".1f"),
+            _risk(p), *(_risk(p, f"{v}_") for v in volumes),
         ])
     return "\n".join(text_table(header, body))
 
@@ -62,6 +77,16 @@ def notes(comparison: Comparison, laws) -> list[str]:
         out.append(f"IPR n/a: {REFERENCE_LAW} has no loss of separation on these encounters, so there is none to prevent")
     if ref["reference_conflicts"] == 0:
         out.append(f"DEP n/a: {REFERENCE_LAW} has no conflict on these encounters (look-ahead {comparison.lookahead_s:g} s)")
+    events = [("", "risk ratio", "loss of separation")] + [(f"{v}_", f"{v} risk ratio", f"entry into {v}") for v in _risk_volumes(laws)]
+    for prefix, label, what in events:
+        if math.isnan(ref[f"{prefix}risk_ratio"]):
+            out.append(f"{label} n/a: {REFERENCE_LAW} has no {what} on these encounters")
+        zero = [p["law"] for p in laws if p[f"{prefix}risk_ratio"] == 0.0]
+        if zero:
+            out.append(f"{label} 0 ({', '.join(zero)}): no {what} where {REFERENCE_LAW} had some; "
+                       f"the high limit is an upper bound (one-sided {0.5 + CONFIDENCE / 2:.1%})")
+    out.append(f"risk ratio: P(run with a {' / '.join(what for _, _, what in events)} | law) / P(the same | {REFERENCE_LAW}) on the "
+               f"encounters both completed, its {CONFIDENCE:.0%} Tang-Tang-Chan paired score interval in brackets (docs/risk.md)")
     scaled = " (paper units: x the scenario's time scale L / S as flown, column lookahead_flown_s)" if comparison.mode != "unicycle" else ""
     out.append(f"conflicts: state-based detection at law steps, look-ahead {comparison.lookahead_s:g} s{scaled}; "
                f"IPR and DEP against {REFERENCE_LAW} on the encounters both completed")

@@ -10,7 +10,10 @@ Definitions (docs/compare.md gives their sources):
   undefined, NaN, when the reference has none there);
 * domino effect parameter ``DEP = C_law / C_reference - 1``, C the conflict episodes
   (:mod:`harness.results.conflicts`) summed likewise (undefined when the reference has none);
-* route efficiency: a run's mean, over the agents that arrived, of route / flown path.
+* route efficiency: a run's mean, over the agents that arrived, of route / flown path;
+* risk ratio ``P(event | law) / P(event | reference)`` on the encounters both completed, the
+  event a run's margin below 0: to the collision radius (a loss of separation) and to each
+  separation volume the rows carry (:mod:`harness.reliability.risk`, docs/risk.md).
 """
 
 import math
@@ -18,6 +21,9 @@ import math
 import numpy as np
 
 from harness.campaigns.stats import outcome_counts
+from harness.reliability.risk import paired_risk_ratio
+
+MARGIN_SUFFIX, ENTERED_SUFFIX = "_min_margin_m", "_pairs_entered"  # a separation volume's columns in a row
 
 
 def _numbers(values) -> np.ndarray:
@@ -53,9 +59,47 @@ def against_reference(law_rows: list[dict], reference_rows: list[dict]) -> dict:
     }
 
 
+def volume_names(rows: list[dict]) -> list[str]:
+    """The separation volumes the rows carry (``NAME_min_margin_m`` with its ``NAME_pairs_entered``), first seen first."""
+    names = {}
+    for r in rows:
+        for column in r:
+            name = column[: -len(MARGIN_SUFFIX)]
+            if column.endswith(MARGIN_SUFFIX) and name and f"{name}{ENTERED_SUFFIX}" in r:
+                names[name] = None
+    return list(names)
+
+
+def _margin(row: dict, column: str) -> float | None:
+    value = row.get(column)
+    return None if value is None or (isinstance(value, float) and math.isnan(value)) else float(value)
+
+
+def risk_ratio(law_rows: list[dict], reference_rows: list[dict], column: str, event: str):
+    """The paired risk ratio of ``column < 0`` over the encounters both completed with the column filled."""
+    reference = {r["encounter"]: r for r in reference_rows if r["status"] == "completed" and _margin(r, column) is not None}
+    paired = [(r, reference[r["encounter"]]) for r in law_rows
+              if r["status"] == "completed" and r["encounter"] in reference and _margin(r, column) is not None]
+    law_event = np.array([_margin(r, column) < 0.0 for r, _ in paired], dtype=bool)
+    reference_event = np.array([_margin(q, column) < 0.0 for _, q in paired], dtype=bool)
+    return paired_risk_ratio(law_event, reference_event, event=event)
+
+
+def risk_columns(law_rows: list[dict], reference_rows: list[dict], volumes: list[str]) -> dict:
+    """``risk_ratio``, ``risk_ratio_low``, ``risk_ratio_high`` (loss of separation) and the same
+    prefixed ``NAME_`` per volume; NaN where undefined (the reference has no event)."""
+    out = {}
+    for prefix, column, event in [("", "min_margin_m", "intrusion")] + [(f"{v}_", f"{v}{MARGIN_SUFFIX}", v) for v in volumes]:
+        rr = risk_ratio(law_rows, reference_rows, column, event)
+        out |= {f"{prefix}risk_ratio{suffix}": math.nan if value is None else value
+                for suffix, value in (("", rr.ratio), ("_low", rr.low), ("_high", rr.high))}
+    return out
+
+
 def law_table(rows: list[dict], laws, reference: str) -> list[dict]:
     """One entry per law, in ``laws`` order."""
     by_law = {law: [r for r in rows if r["law"] == law] for law in laws}
+    volumes = volume_names(rows)
     out = []
     for law in laws:
         group = by_law[law]
@@ -85,6 +129,7 @@ def law_table(rows: list[dict], laws, reference: str) -> list[dict]:
             "blocked_max_s": _max(blocked),
             "turn_limited_mean_s": _mean(limited),
             "turn_limited_max_s": _max(limited),
+            **risk_columns(group, by_law[reference], volumes),
         }
         out.append(entry)
     return out

@@ -133,7 +133,7 @@ def _paired_score(law: np.ndarray, reference: np.ndarray, confidence: float, eve
     note = f"{method} ({counts})"
     if law_only == reference_only == 0:
         note += ("; the two laws had the same events: the ratio is exactly 1, and the interval is the range of "
-                 "ratios that so few events cannot exclude")
+                 "ratios these events cannot exclude")
     return RiskRatio(event, ratio, low, high, confidence, p_law, p_reference, PAIRED, n, note)
 
 
