@@ -295,3 +295,61 @@ def test_the_python_api_reads_the_tables_compare_wrote(tmp_path):
     by_law = result.laws.set_index("law")
     assert by_law.loc["roelofsen2015", "ipr"] == 1.0 and by_law.loc["navigation_only", "los"] == 1  # the head-on: nav only passes through
     assert len(result.results) == 2 and result.plots == (result.out_dir / "margin_distribution.png",)
+
+
+# --- risk ratios against the reference ----------------------------------------------------------
+
+Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+
+
+def test_risk_ratios_per_law_and_per_volume_pair_the_encounters_both_completed():
+    def row(law, encounter, margin, nmac, status="completed"):
+        r = _row(law, encounter, int(margin < 0), 0, status=status, margin=margin)
+        return r | {"nmac_min_margin_m": nmac, "nmac_pairs_entered": int(nmac < 0)}
+
+    reference = [row("ref", 0, -1.0, -5.0), row("ref", 1, -1.0, 5.0), row("ref", 2, -1.0, -5.0), row("ref", 3, 1.0, 5.0, status="error")]
+    law = [row("a", 0, -0.5, -5.0), row("a", 1, 2.0, 5.0), row("a", 2, 2.0, 5.0), row("a", 3, -1.0, -5.0)]
+    entries = {e["law"]: e for e in law_table(reference + law, ["a", "ref"], "ref")}
+    a, ref = entries["a"], entries["ref"]
+    # encounter 3 is out (the reference did not complete it): LoS 1 of 3; NMAC 1 of 2, both on encounter 0
+    assert a["risk_ratio"] == 1 / 3 and a["nmac_risk_ratio"] == 1 / 2
+    assert a["risk_ratio_low"] < 1 / 3 < a["risk_ratio_high"] and a["nmac_risk_ratio_low"] < 1 / 2 < a["nmac_risk_ratio_high"]
+    # the reference against itself: exactly 1, inside the score interval k / (k + z^2) .. 1 + z^2 / k (docs/risk.md)
+    assert ref["risk_ratio"] == 1.0 and ref["nmac_risk_ratio"] == 1.0
+    assert ref["risk_ratio_low"] == pytest.approx(3 / (3 + Z95**2), rel=1e-9)  # 1e-9: the root finder's tolerance
+    # a volume the rows carry without its pairs_entered column is not a volume
+    plain = law_table([r | {"other_min_margin_m": -1.0} for r in reference], ["ref"], "ref")[0]
+    assert "other_risk_ratio" not in plain and "nmac_risk_ratio" in plain
+
+
+def test_compare_reports_each_laws_risk_ratio_with_its_interval(tmp_path):
+    # navigation only loses separation on both encounters (passes at 1.0 and 0.5 m), the paper's law on
+    # neither: ratio 0, its upper bound z^2 / 2 (every encounter a reference-only event, docs/risk.md)
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    (suite / "offset_10.toml").write_text(_head_on(1.0, "offset_10"))
+    (suite / "offset_05.toml").write_text(_head_on(0.5, "offset_05"))
+    code, out, err = cli("compare", suite, "--laws", "roelofsen2015", "--out", tmp_path / "out", "--workers", "1")
+    assert code == 0, err
+    folder = tmp_path / "out" / "compare" / "suite"
+    laws = {r["law"]: r for r in _csv(folder / "laws.csv")}
+    law, ref = laws["roelofsen2015"], laws["navigation_only"]
+    assert float(law["risk_ratio"]) == 0.0 and float(law["risk_ratio_low"]) == 0.0
+    assert float(law["risk_ratio_high"]) == pytest.approx(Z95**2 / 2, rel=1e-9)  # 1e-9: the root finder's tolerance
+    assert float(ref["risk_ratio"]) == 1.0
+    assert float(ref["risk_ratio_low"]) == pytest.approx(2 / (2 + Z95**2), rel=1e-9)
+    assert float(ref["risk_ratio_high"]) == pytest.approx(1 + Z95**2 / 2, rel=1e-9)
+    report = (folder / "report.md").read_text()
+    for text in (out, report):
+        assert "risk ratio (95%)" in text and "0 [0, 1.92]" in text and "1 [0.342, 2.92]" in text
+        assert "the high limit is an upper bound" in text
+
+
+def test_the_python_api_carries_the_risk_ratios(tmp_path):
+    from harness.api import compare
+
+    result = compare(HEAD_ON, ["roelofsen2015"], workers=1, out=tmp_path, set=[FAST], progress=False)
+    by_law = result.laws.set_index("law")
+    # one encounter, a loss of separation for the reference only: 0 below the bound z^2 / 1
+    assert by_law.loc["roelofsen2015", "risk_ratio"] == 0.0
+    assert by_law.loc["roelofsen2015", "risk_ratio_high"] == pytest.approx(Z95**2, rel=1e-9)  # 1e-9: the root finder's tolerance

@@ -5,7 +5,7 @@ encounter each, :mod:`harness.campaigns.suite`) or a sweep file (its design x
 seeds, :mod:`harness.campaigns.sweep`). Every encounter is flown by every law
 with the same seed (common random numbers: a difference between two laws is
 not seed noise), and by ``navigation_only`` whether listed or not, since the
-intrusion prevention rate and the domino effect parameter are against it.
+intrusion prevention rate, the domino effect parameter and the risk ratio are against it.
 
 Switching an encounter to another law replaces its ``[law]`` table: the new
 table keeps the keys every law shares (``SHARED_LAW_KEYS``), keeps the base's
