@@ -517,6 +517,10 @@ def make_parser() -> argparse.ArgumentParser:
     from harness.figures import add_parser as add_figure_parser
 
     add_figure_parser(sub, MODES)
+
+    from harness.reliability.command import add_parser as add_estimate_parser
+
+    add_estimate_parser(sub, aircraft_path_arg, MODES)
     return parser
 
 

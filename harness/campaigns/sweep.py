@@ -2,7 +2,8 @@
 
 A sweep file (``scenarios/sweeps/*.toml``) names a base scenario (a file,
 possibly an ``[encounter]``), a mode, fixed overrides, a design (a ``[grid]``
-of values per key, or a seeded ``[random]`` design of ranges) and a number of
+of values per key, a seeded ``[random]`` design of ranges, or a seeded
+``[distribution]`` design drawn from declared marginals) and a number of
 seeds per design point. It is validated by the same schema machinery as a
 scenario (:mod:`harness.config.sweepfile`), and every design point's scenario is
 validated for the mode before the first run. Every run is the base scenario with ``--set``
@@ -26,7 +27,7 @@ from harness.campaigns.keys import digest, fleet_digest, run_key
 from harness.config.files import read_table
 from harness.config.scenario import scenario_from_table
 from harness.config.schema import ABSENT, ConfigError, Problem, build, toml_literal
-from harness.config.sweepfile import RandomDesign, SweepFile, is_range
+from harness.config.sweepfile import DistributionDesign, RandomDesign, SweepFile, is_range
 
 FLEET_KEYS_KEPT = 4096  # design points whose fleet digest is remembered (runs come point by point)
 
@@ -60,8 +61,8 @@ class Campaign:
     seeds: int
     fixed: tuple[str, ...]
     keys: tuple[str, ...]  # swept keys, in file order
-    design: str  # "grid", "random" or "single"
-    columns: tuple[tuple, ...]  # grid: the values per key; random: the drawn column per key
+    design: str  # "grid", "random", "distribution" or "single"
+    columns: tuple[tuple, ...]  # grid: the values per key; random, distribution: the drawn column per key
     n_points: int
     base_digest: str
     aircraft_path: tuple[str, ...] = ()  # --aircraft-path: searched after the base's folder
@@ -91,7 +92,7 @@ class Campaign:
 
     def point(self, p: int) -> tuple:
         """Design point ``p``'s values, in ``keys`` order (the grid in row-major order)."""
-        if self.design == "random":
+        if self.design in ("random", "distribution"):
             return tuple(column[p] for column in self.columns)
         values, rest = [], p
         for column in reversed(self.columns):
@@ -141,6 +142,36 @@ def _draw(design: RandomDesign, seed: int) -> tuple[tuple, ...]:
     return tuple(columns)
 
 
+def frozen_marginal(values):
+    """A declared marginal ``[NAME, parameters...]`` (validated) as a frozen scipy.stats distribution."""
+    from scipy import stats
+
+    name, *p = values
+    p = [float(v) for v in p]
+    if name == "normal":
+        return stats.norm(p[0], p[1])
+    if name == "uniform":
+        return stats.uniform(p[0], p[1] - p[0])
+    if name == "truncated_normal":
+        mean, sd, low, high = p
+        return stats.truncnorm((low - mean) / sd, (high - mean) / sd, loc=mean, scale=sd)
+    if name == "lognormal":
+        return stats.lognorm(p[1], scale=float(np.exp(p[0])))
+    low, mode, high = p  # triangular
+    return stats.triang((mode - low) / (high - low), loc=low, scale=high - low)
+
+
+def draw_distribution(design: DistributionDesign, seed: int) -> tuple[tuple, ...]:
+    """One column of ``samples`` values per key: each marginal's quantile function at uniform draws
+    from one generator seeded by the sweep's seed (the keys independent)."""
+    rng = np.random.default_rng([seed, 0x5EED, 0xD15])
+    columns = []
+    for values in design.marginals.values():
+        u = rng.random(design.samples)
+        columns.append(tuple(float(x) for x in frozen_marginal(values).ppf(u)))
+    return tuple(columns)
+
+
 def load_sweep(path, aircraft_path=()) -> Campaign:
     """Read and validate a sweep file and every design point's scenario (aircraft found along
     the base's folder, then ``aircraft_path``, ...); ConfigError on any problem."""
@@ -157,6 +188,8 @@ def load_sweep(path, aircraft_path=()) -> Campaign:
         keys, columns, design = tuple(sweep.grid), tuple(sweep.grid.values()), "grid"
     elif sweep.random is not None:
         keys, columns, design = tuple(sweep.random.ranges), _draw(sweep.random, sweep.seed), "random"
+    elif sweep.distribution is not None:
+        keys, columns, design = tuple(sweep.distribution.marginals), draw_distribution(sweep.distribution, sweep.seed), "distribution"
     else:
         keys, columns, design = (), (), "single"
     campaign = Campaign(

@@ -51,7 +51,10 @@ class Encounter:
     distance_m: float = setting(40.0, gt=0, le=1e6, unit="m", scale="length", doc="start distance from the meeting point (`overtaking`: start gap; `circle`: radius)")
     angle_deg: float = setting(90.0, ge=0, le=180, unit="deg", doc="`crossing`: angle between the two tracks")
     speed_difference: float = setting(0.2, gt=0, lt=1, doc="`overtaking`: the front agent's speeds are (1 - this) times the rear's")
-    miss_m: float = setting(0.0, ge=0, le=1e6, unit="m", scale="length", doc="`head_on`, `crossing`: sideways offset of the second track at the meeting point")
+    miss_m: float = setting(
+        0.0, ge=-1e6, le=1e6, unit="m", scale="length",
+        doc="`head_on`, `crossing`: sideways offset of the second track at the meeting point (positive: to the first agent's left; negative: to the right)",
+    )
     jitter_m: float = setting(0.0, ge=0, le=1e6, unit="m", scale="length", doc="standard deviation of a seeded shift of every start position")
     heading_jitter_deg: float = setting(0.0, ge=0, le=45, unit="deg", doc="standard deviation of a seeded change of every start heading")
     arena_m: float = setting(80.0, gt=0, le=1e6, unit="m", scale="length", doc="`random_airspace`: side of the square arena")

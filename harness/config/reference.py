@@ -7,7 +7,7 @@ from harness.config.laws import GROUP, installed_laws, resolve_law
 from harness.config.profiles import Profile
 from harness.config.scenario import ENVELOPE_KEYS, Law, Scenario
 from harness.config.schema import reference_rows
-from harness.config.sweepfile import RandomDesign, SweepFile
+from harness.config.sweepfile import DistributionDesign, RandomDesign, SweepFile
 
 HEADER = ["| key | default | allowed | 6-DOF paper units scale it as | meaning |", "|---|---|---|---|---|"]
 
@@ -44,7 +44,8 @@ def scenario_reference() -> str:
 
 def sweep_reference() -> str:
     lines = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
-    rows = [r for r in reference_rows(SweepFile) if not r[0].startswith("random.")] + list(reference_rows(RandomDesign, "random."))
+    rows = [r for r in reference_rows(SweepFile) if not r[0].startswith(("random.", "distribution."))] + list(reference_rows(RandomDesign, "random."))
+    rows += list(reference_rows(DistributionDesign, "distribution."))
     for key, default, allowed, _, doc in rows:
         lines.append(f"| `{key}` | {_esc(default)} | {_esc(allowed)} | {_esc(doc)} |")
     return "\n".join(lines)

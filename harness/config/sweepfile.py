@@ -6,6 +6,7 @@ a "did you mean" hint, types and ranges, all reported at once; the design's size
 computed from the file, before anything is generated, and bounded.
 """
 
+import difflib
 import json
 import math
 from dataclasses import dataclass
@@ -49,6 +50,62 @@ class RandomDesign:
                 yield json.dumps(key), list(values), "[low, high] with low < high (uniform), or a list of choices"
 
 
+# The marginals a [distribution] design declares: KEY = [NAME, parameters...], in this order.
+DISTRIBUTIONS = {
+    "normal": ("mean", "sd"),
+    "uniform": ("low", "high"),
+    "truncated_normal": ("mean", "sd", "low", "high"),
+    "lognormal": ("mu_log", "sigma_log"),
+    "triangular": ("low", "mode", "high"),
+}
+
+
+def distribution_problem(values) -> str | None:
+    """Why ``values`` is not a marginal ``[NAME, parameters...]``, or None."""
+    forms = "; ".join(f'["{n}", {", ".join(p.upper() for p in ps)}]' for n, ps in DISTRIBUTIONS.items())
+    if not values or not isinstance(values[0], str):
+        return f"a distribution: one of {forms}"
+    name, params = values[0], values[1:]
+    if name not in DISTRIBUTIONS:
+        close = difflib.get_close_matches(name, DISTRIBUTIONS, n=1)
+        hint = f' (did you mean "{close[0]}"?)' if close else ""
+        return f"a distribution named one of {', '.join(DISTRIBUTIONS)}{hint}"
+    names = DISTRIBUTIONS[name]
+    shown = f'["{name}", {", ".join(p.upper() for p in names)}]'
+    if len(params) != len(names) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in params):
+        return f"{shown}: {len(names)} numbers after the name"
+    p = dict(zip(names, (float(v) for v in params)))
+    if p.get("sd", 1.0) <= 0 or p.get("sigma_log", 1.0) <= 0:
+        return f"{shown} with {'sd' if 'sd' in p else 'sigma_log'} > 0"
+    if "low" in p and not p["low"] < p["high"]:
+        return f"{shown} with low < high"
+    if name == "triangular" and not p["low"] <= p["mode"] <= p["high"]:
+        return f"{shown} with low <= mode <= high"
+    if name == "truncated_normal":
+        # the mass kept must be representable: beyond 30 sd the normal's tail underflows
+        z_low, z_high = (p["low"] - p["mean"]) / p["sd"], (p["high"] - p["mean"]) / p["sd"]
+        if z_high < -30 or z_low > 30:
+            return f"{shown} whose [low, high] holds some of the normal's mass (it lies {min(abs(z_low), abs(z_high)):.3g} sd from the mean)"
+    return None
+
+
+@dataclass(frozen=True, kw_only=True)
+class DistributionDesign:
+    samples: int = setting(ge=1, le=100_000, doc="design points to draw (`harness sweep`; `harness estimate`'s default budget)")
+    marginals: dict[str, tuple[Scalar, ...]] = setting(
+        {}, rest=True, min_items=1,
+        doc='KEY = ["normal", MEAN, SD], ["uniform", LOW, HIGH], ["truncated_normal", MEAN, SD, LOW, HIGH], '
+        '["lognormal", MU_LOG, SIGMA_LOG] or ["triangular", LOW, MODE, HIGH]: independent marginals',
+    )
+
+    def cross_checks(self):
+        if not self.marginals:
+            yield "marginals", ABSENT, 'at least one KEY = ["normal", MEAN, SD] (or another distribution) to draw'
+        for key, values in self.marginals.items():
+            if (why := _key_problem(key) or distribution_problem(values)) is not None:
+                yield json.dumps(key), list(values), why
+
+
 def is_range(values) -> bool:
     return len(values) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
 
@@ -64,10 +121,13 @@ class SweepFile:
     set: tuple[str, ...] = setting((), doc='"KEY=VALUE" overrides for every run (as `--set`)')
     grid: dict[str, tuple[Scalar, ...]] | None = setting(None, min_items=1, doc="KEY = [values, ...]: every combination")
     random: RandomDesign | None = setting(None, doc="a seeded random design (below), instead of a grid")
+    distribution: DistributionDesign | None = setting(None, doc="a seeded design drawn from declared distributions (below), instead of a grid")
 
     def cross_checks(self):
         if self.grid is not None and self.random is not None:
             yield "random", ABSENT, "either [grid] or [random], not both"
+        if self.distribution is not None and (self.grid is not None or self.random is not None):
+            yield "distribution", ABSENT, "one design: [grid], [random] or [distribution], not two"
         for k, text in enumerate(self.set):
             try:
                 tokens, _ = split_override(text)
@@ -94,4 +154,6 @@ class SweepFile:
             return math.prod(len(v) for v in self.grid.values())
         if self.random is not None:
             return self.random.samples
+        if self.distribution is not None:
+            return self.distribution.samples
         return 1

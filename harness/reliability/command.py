@@ -1,0 +1,96 @@
+"""``harness estimate FILE --event ...``: the probability of an event over a file's declared distribution."""
+
+import os
+import sys
+from pathlib import Path
+
+from harness.config.schema import ConfigError, Problem
+
+METHODS = ("monte_carlo", "importance", "subset")
+
+
+def add_parser(sub, aircraft_path_arg, modes):
+    p = sub.add_parser("estimate", help="estimate the probability of an event (intrusion, nmac, well_clear, a volume) over a file's declared distribution")
+    p.add_argument("file", metavar="FILE", help="a sweep file with a [distribution] (or a [random] design of float ranges) and seeds = 1")
+    p.add_argument("--event", default="intrusion", help="intrusion (the collision radius), nmac, well_clear or a volume's name (default intrusion)")
+    p.add_argument("--method", choices=METHODS, default="monte_carlo", help="monte_carlo (default), importance (adaptive, NAIS) or subset (subset sampling)")
+    p.add_argument("--budget", type=int, metavar="N", help="the most runs to fly (default: the file's samples)")
+    p.add_argument("--target-cov", type=float, metavar="C", help="monte_carlo, importance: stop once the estimate's coefficient of variation is at most C")
+    p.add_argument("--seed", type=int, metavar="S", help="the sampling's seed (default: the file's seed); the scenario seed stays the file's")
+    p.add_argument("--batch", type=int, default=100, metavar="N", help="runs per batch: flown together on the workers, one progress line (default 100)")
+    p.add_argument("--stage-size", type=int, metavar="N", help="importance: runs per adaptive stage and subset: runs per level (default budget / 5)")
+    p.add_argument("--risk-ratio", action="store_true", help="also fly the navigation_only reference on the same encounters and give the risk ratio")
+    p.add_argument("--mode", choices=modes, default=None, help="the world (default: the file's mode)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key for every run, as harness run --set (repeatable)")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask distributed scheduler instead, e.g. tcp://10.0.0.1:8786")
+    p.add_argument("--out", default="runs", help="output directory (default runs/; the estimate goes in OUT/estimate/<name>/)")
+    p.add_argument("--name", help="the estimate's folder name (default: the file's name)")
+    aircraft_path_arg(p)
+    p.set_defaults(func=cmd_estimate)
+
+
+def _check_arguments(args) -> list[Problem]:
+    problems = []
+    if args.budget is not None and args.budget < 1:
+        problems.append(Problem("--budget", args.budget, "a number of runs >= 1"))
+    if args.target_cov is not None and not 0 < args.target_cov < 1:
+        problems.append(Problem("--target-cov", args.target_cov, "a coefficient of variation > 0 and < 1"))
+    if args.target_cov is not None and args.method == "subset":
+        problems.append(Problem("--target-cov", args.target_cov, "monte_carlo or importance only: subset sampling's cost is set by its levels (--stage-size)"))
+    if args.seed is not None and not 0 <= args.seed < 2**32 - 1:
+        problems.append(Problem("--seed", args.seed, "an integer >= 0 and < 2^32 - 1 (OpenTURNS' generator seed)"))
+    if args.batch < 1:
+        problems.append(Problem("--batch", args.batch, "a number of runs >= 1"))
+    if args.stage_size is not None and args.stage_size < 1:
+        problems.append(Problem("--stage-size", args.stage_size, "a number of runs >= 1"))
+    if args.workers < 1:
+        problems.append(Problem("--workers", args.workers, "a number of processes >= 1"))
+    if args.name is not None and (not args.name or "/" in args.name or args.name.startswith(".")):
+        problems.append(Problem("--name", args.name, "a folder name: letters, digits, _ . - (no path separators, not starting with a dot)"))
+    return problems
+
+
+def cmd_estimate(args) -> int:
+    from harness.campaigns.executors import executor_for
+    from harness.cli import EXIT_FAILED, EXIT_OK, _resumable
+    from harness.config.search import extra_dirs
+    from harness.output.text import printable
+    from harness.reliability.estimate import Settings, default_stage_size, run_estimate
+    from harness.reliability.limit_state import BudgetExhausted, RunFailed
+    from harness.reliability.report import outcome_lines, write_outputs
+    from harness.reliability.study import load_study
+
+    if problems := _check_arguments(args):
+        raise ConfigError("harness estimate", problems)
+    study = load_study(args.file, args.event, args.mode, args.set, extra_dirs(args.aircraft_path))
+    budget = args.budget or study.samples
+    batch = min(args.batch, budget)
+    method = args.method
+    stage = args.stage_size or default_stage_size(method, budget, batch)
+    if method != "monte_carlo" and stage < batch:
+        raise ConfigError("harness estimate", [Problem("--stage-size", stage, f"at least one batch ({batch} runs; see --batch)")])
+    settings = Settings(method, budget, args.target_cov, study.seed if args.seed is None else args.seed, batch, stage, args.risk_ratio)
+    name = args.name or study.name
+    out_dir = Path(args.out) / "estimate" / name
+    executor = executor_for(args.workers, args.scheduler)
+
+    def progress(law, n, b, stage_label):
+        print(f"estimate {name} [{law}, {method}]: {stage_label}: {n} runs", file=sys.stderr, flush=True)
+
+    def fly():
+        try:
+            return run_estimate(study, settings, out_dir, executor, progress)
+        except (BudgetExhausted, RunFailed) as exc:
+            return exc
+
+    flown, status = _resumable("estimate", out_dir, "*.json", fly)
+    if flown is None:
+        return status
+    if isinstance(flown, Exception):
+        print(printable(f"harness estimate: no estimate: {flown}"), file=sys.stderr)
+        return EXIT_FAILED
+    written = write_outputs(study, flown, out_dir)
+    print("\n".join(printable(line) for line in outcome_lines(flown.estimate)))
+    print(printable(f"wrote {out_dir}/: {', '.join(p.name for p in written)}"))
+    return EXIT_OK
