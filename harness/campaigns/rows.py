@@ -27,6 +27,9 @@ def headline_row(summary: Summary) -> dict:
         "expect_passed": summary.expect.passed,
         "scaling": None if summary.scaling is None else to_json(summary.scaling),
     }
+    for volume in summary.volumes or ():  # the named volumes checked: NAME_min_margin_m, NAME_pairs_entered
+        row[f"{volume.name}_min_margin_m"] = volume.min_margin_m
+        row[f"{volume.name}_pairs_entered"] = volume.pairs_entered
     inner = [a.inner for a in agents if a.inner is not None]
     if inner:
         row["max_bank_limited_fraction"] = max(i.bank_limited_fraction for i in inner)

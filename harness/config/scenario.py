@@ -25,6 +25,7 @@ from harness.config.fleet import resolve_fleet
 from harness.config.profiles import HALF_HEIGHT_PER_RADIUS, Profile
 from harness.config.schema import ABSENT, INT64, NAME_DOC, NAME_PATTERN, ConfigError, Problem, build, setting
 from harness.config.search import search_path
+from harness.config.volumes import DEFAULT_AIRCRAFT_VOLUMES, STANDARD_VOLUMES, CustomVolume, custom_volume_problems, volume_problems
 
 # Agent ids: no "-", which joins the two ids of a pair in recordings (a-b)
 ID_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.]*"
@@ -174,6 +175,9 @@ class Criteria:
     min_blocked_s: float | None = setting(
         None, ge=0, le=1e7, unit="s", scale="time", doc="pass when some agent is blocked at least this long (demonstrates a deadlock)"
     )
+    clear_volumes: tuple[str, ...] | None = setting(
+        None, min_items=1, doc="pass when no pair entered any of these volumes (each one checked by the run: see `volumes`)",
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -251,10 +255,24 @@ class Scenario:
     sixdof: SixDof = setting(SixDof())
     environment: Environment = setting(Environment())
     blocked: BlockedRule = setting(BlockedRule())
+    volumes: tuple[str, ...] | None = setting(
+        None, max_items=100,
+        doc=f"the named separation volumes checked besides the collision radius, of {', '.join(STANDARD_VOLUMES)} and "
+        f"`custom_volumes`; absent: {', '.join(DEFAULT_AIRCRAFT_VOLUMES)} for aircraft (`6dof`, and the aircraft of `twin`), "
+        "none for unicycles (a unicycle run in paper units checks them divided by the 6-DOF length scale)",
+    )
+    custom_volumes: dict[str, CustomVolume] = setting(
+        {}, doc="`[custom_volumes.NAME]`: a volume of your own (NAME: letters, digits, _), checked when `volumes` names it",
+    )
     expect: Expect = setting(Expect())
 
     def cross_checks(self):
         sim, sensing = self.simulation, self.sensing
+        yield from custom_volume_problems(self.custom_volumes)
+        yield from volume_problems(self.volumes, self.custom_volumes)
+        for prefix, criteria in (("expect", self.expect), ("expect.sixdof", self.expect.sixdof)):
+            if criteria is not None and criteria.clear_volumes is not None:
+                yield from volume_problems(criteria.clear_volumes, self.custom_volumes, f"{prefix}.clear_volumes")
         if sim.tick_rate_hz % sensing.rate_hz:
             yield "sensing.rate_hz", sensing.rate_hz, f"a divisor of simulation.tick_rate_hz ({sim.tick_rate_hz})"
         else:

@@ -334,6 +334,10 @@ def reference_rows(cls, prefix: str = ""):
         if typing.get_origin(tp) is tuple and args and is_dataclass(args[0]):
             yield from reference_rows(args[0], f"{key}[].")
             continue
+        if typing.get_origin(tp) is dict and is_dataclass(args[1]):  # named tables: [key.NAME]
+            yield key, "{}", "tables `[" + key + ".NAME]`", s.scale or "", s.doc
+            yield from reference_rows(args[1], f"{key}.NAME.")
+            continue
         if f.default is not MISSING:
             default = "none" if f.default is None else toml_literal(f.default)
         elif f.default_factory is not MISSING:

@@ -56,6 +56,7 @@ def world_result(run) -> WorldResult:
         all_arrived=all(r.arrived for r in records),
         pairs=tuple(pairs),
         agents=tuple(records),
+        volumes=run.volumes.records() if run.volumes is not None else None,
     )
 
 

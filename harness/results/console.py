@@ -39,6 +39,7 @@ def render(summary: Summary, max_pairs: int = 10) -> str:
         gap = s.twin.divergence.max_gap_m
         out.append(f"twin gap: the aircraft strayed up to {gap:.1f} m from their unicycle twins"
                    + (f" ({gap / s.scaling.length_scale_m:.2f} collision radii)" if s.scaling else ""))
+    out += [printable(line) for line in _volumes(s)]
     out.append("")
     pairs = s.pairs[:max_pairs]
     out.append("closest pairs" + (f" ({max_pairs} of {len(s.pairs)})" if len(s.pairs) > max_pairs else ""))
@@ -69,6 +70,32 @@ def render(summary: Summary, max_pairs: int = 10) -> str:
         for c in checks:
             out.append(f"  {'ok  ' if c.passed else 'FAIL'} {c.name}: {_f(c.actual) if not isinstance(c.actual, str) else c.actual} (required {c.required})")
     return "\n".join(out)
+
+
+def _volumes(s: Summary) -> list[str]:
+    """One line per named volume checked: its size as checked, its margin, the pairs that entered
+    (a unicycle run in paper units: the sizes in metres over the length scale, said once)."""
+    volumes = s.volumes or ()
+    scale = volumes[0].scale if volumes else None
+    lines = []
+    if scale is not None:
+        lines.append(f"volumes in paper units, metres / L: L = {scale.length_scale_m:g} m, {scale.source}")
+    unit = "" if scale is None else " paper units"
+    for v in volumes:
+        if scale is None:
+            size = f"{v.horizontal_m:g} m x {v.vertical_m:g} m"
+        else:
+            L = scale.length_scale_m
+            size = f"{v.horizontal_m * L:g} m x {v.vertical_m * L:g} m = {v.horizontal_m:.4g} x {v.vertical_m:.4g}"
+        head = f"volume {v.name} ({size}): min margin {_f(v.min_margin_m)}{unit or ' m'}, "
+        if not v.pairs:
+            lines.append(head + "no pair entered")
+            continue
+        e = v.pairs[0]
+        lines.append(head + f"{v.pairs_entered} pair{'s' if v.pairs_entered > 1 else ''} entered; deepest {' - '.join(e.pair)}: "
+                     f"from {e.first_entry_s:.2f} s, {e.duration_s:.2f} s inside ({e.episodes} episode{'s' if e.episodes > 1 else ''}), "
+                     f"penetration {e.worst_horizontal_penetration_m:.3g} horizontally, {e.worst_vertical_penetration_m:.3g} vertically{unit or ' m'}")
+    return lines
 
 
 def _exceedances(s: Summary) -> list[str]:

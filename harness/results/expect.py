@@ -28,4 +28,8 @@ def evaluate(criteria: Criteria, result: WorldResult) -> ExpectResult:
         check("longest blocked_s", f"<= {criteria.max_blocked_s:g} s", longest, longest <= criteria.max_blocked_s)
     if criteria.min_blocked_s is not None:
         check("longest blocked_s", f">= {criteria.min_blocked_s:g} s", longest, longest >= criteria.min_blocked_s)
+    for name in criteria.clear_volumes or ():
+        # the run checks every volume named here (harness.sim.setup refuses a scenario that does not)
+        entered = next((v.pairs_entered for v in result.volumes or () if v.name == name), None)
+        check(f"pairs inside {name}", "0", entered, entered == 0)
     return ExpectResult(all(c.passed for c in checks), tuple(checks))

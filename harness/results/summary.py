@@ -74,6 +74,41 @@ class PairRecord:
 
 
 @dataclass(frozen=True)
+class VolumeScale:
+    """How a volume in metres became the run's length unit (a unicycle run in paper units)."""
+
+    length_scale_m: float  # metres per run length unit: the volume's sizes were divided by it
+    source: str  # where the scale came from
+
+
+@dataclass(frozen=True)
+class VolumeEntry:
+    """One pair that entered a named volume: when, for how long, how deep."""
+
+    pair: tuple[str, str]
+    first_entry_s: float  # the law step that ended the first interval in which the pair came inside
+    duration_s: float  # time inside, all episodes (each from the step it came inside to the step it was out again)
+    episodes: int
+    worst_horizontal_penetration_m: float  # H minus the smallest horizontal distance while inside
+    worst_vertical_penetration_m: float  # V minus the smallest |dz| while inside
+    min_margin_m: float  # the pair's margin to the volume (negative: it was inside)
+    inside_at_end: bool  # still inside when the run ended (its last episode ends there)
+
+
+@dataclass(frozen=True)
+class VolumeRecord:
+    """A named separation volume (H horizontally, V vertically, centre to centre) as the run checked it."""
+
+    name: str
+    horizontal_m: float  # H, as checked, in the run's length unit
+    vertical_m: float  # V, likewise
+    scale: VolumeScale | None  # None: checked in metres as defined
+    min_margin_m: float | None  # the smallest over the pairs observed (None: no pair observed)
+    pairs_entered: int
+    pairs: tuple[VolumeEntry, ...]  # the pairs that entered, smallest margin first
+
+
+@dataclass(frozen=True)
 class BankExceedance:
     """A stretch during which the achieved bank stayed above the autopilot's bank limit."""
 
@@ -148,6 +183,7 @@ class WorldResult:
     all_arrived: bool
     pairs: tuple[PairRecord, ...]
     agents: tuple[AgentRecord, ...]
+    volumes: tuple[VolumeRecord, ...] | None = optional()  # the named volumes checked (None: none)
 
     @property
     def completed(self) -> bool:
@@ -155,6 +191,9 @@ class WorldResult:
 
     def agent(self, agent_id: str) -> AgentRecord:
         return next(a for a in self.agents if a.id == agent_id)
+
+    def volume(self, name: str) -> VolumeRecord:
+        return next(v for v in self.volumes or () if v.name == name)
 
 
 @dataclass(frozen=True)
@@ -210,10 +249,14 @@ class Summary:
     aircraft: dict[str, ProfileRecord] | None = optional()
     scaling: Scaling | None = optional()
     twin: Twin | None = optional()
+    volumes: tuple[VolumeRecord, ...] | None = optional()  # the named volumes the headed world checked (None: none)
 
     @property
     def completed(self) -> bool:
         return self.status == "completed"
+
+    def volume(self, name: str) -> VolumeRecord:
+        return next(v for v in self.volumes or () if v.name == name)
 
     @property
     def world(self) -> WorldResult:

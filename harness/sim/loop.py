@@ -39,6 +39,7 @@ from harness.sim.neighbours import NeighbourFinder
 from harness.sim.separation import SeparationMonitor
 from harness.sim.setup import WORLDS, RunSetup
 from harness.sim.timeseries import NoSeries, SeriesCollector
+from harness.sim.volumes import VolumeMonitor
 from harness.sim.worlds import Observation, make_world
 
 
@@ -122,6 +123,7 @@ class WorldRun:
     trace: Trace | None
     loop_wall_s: float = 0.0  # wall time of the loop alone (benchmarks; never in a summary)
     loop_cpu_s: float = 0.0  # CPU time of this process over the loop alone (benchmarks)
+    volumes: VolumeMonitor | None = None  # the named volumes checked (None: none)
 
 
 def reversal_threshold_rad_s(setup: RunSetup):
@@ -151,9 +153,14 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
     recorder = recorder or NullRecorder(step_ticks)
     history = Trace() if trace else NoTrace()
     consumers = (recorder.block,) if hasattr(recorder, "block") else ()
+    # the named volumes (in the world heading the summary) read the rows every path builds
+    volumes = VolumeMonitor(a.ids, setup.volumes, rates.tick_hz) if setup.volumes and kind == setup.worlds[0] else None
+    if volumes is not None:
+        consumers += (volumes.block,)
     # without a series the rows are the recorder's: only the fields it draws, in blocks it can hold
     needs, block_steps = getattr(recorder, "needs", None), getattr(recorder, "block_steps", None)
-    rows = SeriesCollector(setup, kind, series, consumers, needs, block_steps, recorder.every_ticks) if series is not None or records else NoSeries()
+    wanted = series is not None or records or volumes is not None
+    rows = SeriesCollector(setup, kind, series, consumers, needs, block_steps, recorder.every_ticks) if wanted else NoSeries()
     agents = AgentMonitor(a.n, rates.law_hz, setup.flown.blocked, reversal_threshold_rad_s(setup), compiled=compiled)
     try:
         world = make_world(setup, kind, compiled)
@@ -161,7 +168,7 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         failure = Failure(exc.agent, 0.0, exc.cause)
         recorder.failed(0, failure)
         separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz, half_height_m=a.half_height_m)
-        return WorldRun(kind, setup, separation, agents, None, failure, 0, "failure", history if trace else None)
+        return WorldRun(kind, setup, separation, agents, None, failure, 0, "failure", history if trace else None, volumes=volumes)
     approach = ApproachLog(a.n, world.limit_name, a.v_min_mps, compiled=compiled)
     separation = SeparationMonitor(a.ids, a.radius_m, rates.tick_hz, approach_m=setup.approach_m, approach_log=approach, half_height_m=a.half_height_m)
     world_metrics = world.monitor(setup)
@@ -181,11 +188,12 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
             failure, ended_by, ended_tick = compiled_sixdof_run(setup, world, guidance, agents, approach, world_metrics, separation, rows, recorder,
                                                                 progress, report_every_ticks, history if trace else None)
             loop_s = time.perf_counter() - started, time.process_time() - started_cpu
-            return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, history if trace else None, loop_s)
+            return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, history if trace else None, loop_s,
+                           volumes)
         if path == "compiled" and compiled_eligible(kind, guidance, a.n, trace, recorder, step_ticks):
             failure, ended_by, ended_tick = compiled_run(setup, world, guidance, agents, approach, separation, rows, recorder, progress, report_every_ticks)
             loop_s = time.perf_counter() - started, time.process_time() - started_cpu
-            return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, None, loop_s)
+            return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, None, loop_s, volumes)
 
         for tick in rates.law_ticks():
             obs = world.observe()
@@ -251,18 +259,22 @@ def simulate(setup: RunSetup, kind: str, recorder=None, progress=None, trace: bo
         raise
     loop_s = time.perf_counter() - started, time.process_time() - started_cpu
     ended_tick = previous.tick if previous is not None else 0
-    return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, history if trace else None, loop_s)
+    return _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, history if trace else None, loop_s,
+                   volumes)
 
 
-def _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, trace, loop_s) -> WorldRun:
+def _finish(kind, setup, separation, agents, world_metrics, rows, recorder, failure, ended_tick, ended_by, trace, loop_s, volumes=None) -> WorldRun:
     """Close the monitors, the series and the recorder; the world's run."""
+    observed = separation.observed  # before finish(): whether any law step was observed
     separation.finish()
     agents.finish()
     rows.finish()
+    if volumes is not None:
+        volumes.finish(ended_tick if observed else None)
     world_metrics.finish()
     recorder.events(ended_tick, separation)
     recorder.finish()
-    return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, trace, *loop_s)
+    return WorldRun(kind, setup, separation, agents, world_metrics, failure, ended_tick, ended_by, trace, *loop_s, volumes=volumes)
 
 
 def compiled_eligible(kind, guidance, n_agents, trace, recorder, step_ticks) -> bool:

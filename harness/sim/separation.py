@@ -80,6 +80,7 @@ class SeparationMonitor:
         self.intrusions: list[tuple[tuple[str, str], Intrusion]] = []  # closed episodes, in the order they ended
         self.events: list[tuple] = []  # (tick, "start" | "end", (id_a, id_b), distance_m), drained by a recorder
         self._last_tick = 0
+        self.observed = False  # whether any sample was observed (every path reports each through handle_events)
 
     def _allocate_slots(self, size: int):
         self.min_distance_m = np.full(size, np.inf)
@@ -200,6 +201,7 @@ class SeparationMonitor:
         for p in ended:
             self._close(int(p), tick, open_at_end=False)
         self._last_tick = tick
+        self.observed = True
 
     def _close(self, p: int, end_tick: int, open_at_end: bool):
         i, j = pair_of(p, self.n)

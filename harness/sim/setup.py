@@ -20,6 +20,7 @@ from harness.config.profiles import Profile
 from harness.config.scaling import Scaling, cruise_altitude_m, physical_scenario, scaling_of
 from harness.config.scenario import HALF_HEIGHT_PER_RADIUS, MODES, WORLDS, Scenario
 from harness.config.schema import ConfigError, Problem
+from harness.config.volumes import CheckedVolume, checked_volumes
 from harness.sim import kernels
 
 
@@ -171,6 +172,7 @@ class RunSetup:
     altitude_m: float  # the aircraft's cruise altitude (each flies agents.altitude0_m, offset from it); 0 in a unicycle run
     profiles: tuple[Profile, ...] | None  # per agent, when aircraft fly: its profile with the scenario's overrides
     turbulence_seeds: np.ndarray  # per aircraft
+    volumes: tuple[CheckedVolume, ...] = ()  # the named volumes the headed world checks, in its length unit
 
     @property
     def worlds(self) -> tuple[str, ...]:
@@ -243,6 +245,7 @@ def prepare_run(scenario: Scenario, mode: str = "unicycle", source: str = "", ov
         autopilot_hz=flown.sixdof.autopilot_rate_hz if aircraft else None,
         duration_ticks=round(sim.duration_s * sim.tick_rate_hz),
     )
+    volumes = _volumes(scenario, flown, mode, source or scenario.name)
     errors = SensorErrors(
         range_noise_m=sensing.range_noise_m, bearing_noise_rad=math.radians(sensing.bearing_noise_deg),
         dropout_probability=sensing.dropout_probability, seed=flown.seed,
@@ -263,4 +266,23 @@ def prepare_run(scenario: Scenario, mode: str = "unicycle", source: str = "", ov
         profiles=tuple(a.flown_profile for a in flown.agents) if aircraft else None,
         # turbulence seeds, one per aircraft (JSBSim seeds every instance with 0 unless told)
         turbulence_seeds=np.random.default_rng(flown.seed).integers(1, 2**31 - 1, size=agents.n),
+        volumes=volumes,
     )
+
+
+def _volumes(scenario: Scenario, flown: Scenario, mode: str, source: str) -> tuple[CheckedVolume, ...]:
+    """The volumes the world heading the summary checks (a unicycle's scaled from the scenario as
+    given, an aircraft's in metres), and a ConfigError for an ``[expect] clear_volumes`` it does not check."""
+    world = "unicycle" if mode == "unicycle" else "6dof"
+    volumes = checked_volumes(scenario if world == "unicycle" else flown, world, source)
+    checked = [v.name for v in volumes]
+    key = "expect.sixdof.clear_volumes" if world == "6dof" and flown.expect.sixdof is not None and flown.expect.sixdof.clear_volumes else "expect.clear_volumes"
+    wanted = flown.expect.for_world(world).clear_volumes or ()
+    problems = [
+        Problem(f"{key}[{n}]", name, f"a volume this {mode} run checks ({', '.join(checked) or 'none'}): add it to `volumes`"
+                + (" (a unicycle run checks none unless told)" if world == "unicycle" and scenario.volumes is None else ""))
+        for n, name in enumerate(wanted) if name not in checked
+    ]
+    if problems:
+        raise ConfigError(source, problems)
+    return volumes
