@@ -61,8 +61,8 @@ class VolumeMonitor:
         self._held = None  # the newest row, observed once the next arrives (or at the end, unless it diverged)
 
     def _allocate(self, size: int, keep=None):
+        """Per-slot arrays for ``size`` slots (``keep``: the arrays so far, copied in)."""
         v = len(self.volumes)
-        old = keep
         self.slot_pair = np.full(size, -1, dtype=np.int64)  # each slot's pair number
         self.seen_step = np.full(size, -1, dtype=np.int64)
         self.min_margin_m = np.full((v, size), np.inf)
@@ -73,9 +73,9 @@ class VolumeMonitor:
         self.episodes = np.zeros((v, size), dtype=np.int64)
         self.min_horizontal_in_m = np.full((v, size), np.inf)
         self.min_vertical_in_m = np.full((v, size), np.inf)
-        if old is not None:
-            used = old[0].shape[0]
-            for new, before in zip(self._arrays(), old):
+        if keep is not None:
+            used = keep[0].shape[0]
+            for new, before in zip(self._arrays(), keep):
                 new[..., :used] = before
 
     def _arrays(self):
