@@ -571,3 +571,113 @@ def bench_compare(sizes=None, laws=None, repeats: int = 3, out=print):
     out("  (as flown: compiled where the law declares a kernel, else its numpy function; numpy spec: HARNESS_KERNELS=numpy's path;"
         " a law that commands a climb has no kernel)")
     return results
+
+
+# --- falsify ----------------------------------------------------------------------------
+
+# The shipped cases searched: a file, its fixed overrides, the box. The crossing's margin is
+# lowest in a thin corner of its box (shallow crossings, a large miss, a fast heading gain).
+FALSIFY_CASES = {
+    "crossing_15dps": (
+        ROOT / "scenarios" / "encounters" / "crossing.toml", ("agent_defaults.turn_rate_limit_dps=15",),
+        ("encounter.angle_deg=10.0:180.0", "encounter.miss_m=0.0:4.0", "law.K_per_s=0.2:1.5", "law.Ra_m=1.0:8.0"),
+    ),
+    "turn_limited_seed6": (
+        ROOT / "tests" / "regressions" / "turn_limited_15dps_seed6.toml", (),
+        ("agent_defaults.turn_rate_limit_dps=15.0:90.0", "agents[0].heading_deg=200.0:290.0", "agents[1].heading_deg=0.0:90.0",
+         "agents[2].heading_deg=-45.0:45.0", "law.Ra_m=1.0:8.0"),
+    ),
+}
+FALSIFY_WITHIN = 0.05  # "within 5 % of the best known": margin <= best + 0.05 |best|
+
+
+def runs_to(values, target: float) -> float:
+    """The 1-based evaluation at which ``values`` first reach ``target`` or below; inf if they never do."""
+    for i, v in enumerate(values):
+        if v <= target:
+            return float(i + 1)
+    return math.inf
+
+
+def expected_runs(runs: list[float], budget: int) -> float:
+    """The expected running time (BBOB's ERT): the runs spent over all seeds, a seed that never reached
+    the target counting its whole budget, over the number of seeds that reached it; inf if none did."""
+    reached = [r for r in runs if math.isfinite(r)]
+    return (sum(reached) + budget * (len(runs) - len(reached))) / len(reached) if reached else math.inf
+
+
+def _ert_cell(runs: list[float], budget: int) -> str:
+    ert = expected_runs(runs, budget)
+    reached = sum(math.isfinite(r) for r in runs)
+    shown = f"> {budget * len(runs)}" if not math.isfinite(ert) else f"{ert:.0f}"
+    return f"{shown} ({reached}/{len(runs)} seeds)"
+
+
+def _ratio_text(what: str, runs: dict, budget: int) -> tuple[float, str]:
+    """ERT of random over ERT of CMA-ES; a bound when random never reached the target."""
+    cm, rm = (expected_runs(runs[m], budget) for m in ("cmaes", "random"))
+    if not math.isfinite(cm):
+        return math.nan, f"{what}: CMA-ES never reached it within {budget} runs: no ratio"
+    if not math.isfinite(rm):
+        bound = budget * len(runs["random"]) / cm  # random's ERT exceeds every run it spent
+        return bound, f"{what}, ERT random / CMA-ES: > {bound:.1f} (random never reached it: a lower bound)"
+    return rm / cm, f"{what}, ERT random / CMA-ES: {rm / cm:.1f}"
+
+
+def bench_falsify(runs: int = 300, repeats: int = 5, workers: int = 1, cases=None, out=print):
+    """CMA-ES against seeded random sampling at equal budget, ``repeats`` seeds each, on shipped cases:
+    the lowest margin each finds, and the runs each needs to come within 5 % of the best known (the
+    lowest margin any run of this benchmark found, on that case) and to a violation, as expected
+    running times (BBOB's ERT: the runs spent over all seeds, unsuccessful seeds counting their whole
+    budget, over the seeds that succeeded); CPU time (this process and its finished workers) beside wall time."""
+    from harness.campaigns.executors import LocalExecutor
+    from harness.search.falsify import load_falsification, run_falsification
+
+    cases = {k: v for k, v in FALSIFY_CASES.items() if cases is None or k in cases}
+    out(f"falsify benchmark: CMA-ES against random sampling, budget {runs} runs, seeds 0-{repeats - 1}, unicycle, "
+        f"{workers} worker(s); 'within 5 %': margin <= best + {FALSIFY_WITHIN:g} |best|, best = the lowest margin any run of "
+        "the benchmark found on the case; ERT: runs spent over all seeds / seeds that reached it")
+    ratios = {}
+    for case, (path, sets, over) in cases.items():
+        if not path.is_file():
+            out(f"  {case}: {path} is not here (a source tree has it): skipped")
+            continue
+        found: dict[str, list] = {}
+        with tempfile.TemporaryDirectory() as tmp:
+            for method in ("cmaes", "random"):
+                for seed in range(repeats):
+                    f = load_falsification(path, over, "margin", runs, method, seed, None, "unicycle", sets, (), tmp, f"{method}_{seed}")
+                    children = _children_cpu_s()
+                    with Clock() as clock:
+                        outcome = run_falsification(f, LocalExecutor(workers))
+                    cpu = clock.cpu_s + _children_cpu_s() - children
+                    values = [e.objective if not math.isnan(e.objective) else math.inf for e in outcome.result.evaluations]
+                    found.setdefault(method, []).append((values, cpu, clock.wall_s))
+        best = min(min(v) for rows in found.values() for v, _, _ in rows)
+        target = best + FALSIFY_WITHIN * abs(best)
+        out(f"\n  {case} ({path.name}{', ' + ', '.join(sets) if sets else ''}; over {', '.join(over)}): "
+            f"best known {best:+.4f} m, target <= {target:+.4f} m")
+        headers = ["method", "best margin: median (range), m", "ERT to within 5 %", "ERT to a violation", "CPU s", "wall s"]
+        table, to_target, to_violation = [], {}, {}
+        for method, rows in found.items():
+            bests = [min(v) for v, _, _ in rows]
+            to_target[method] = [runs_to(v, target) for v, _, _ in rows]
+            to_violation[method] = [runs_to(v, -math.ulp(0.0)) for v, _, _ in rows]  # the first margin below zero
+            table.append([
+                method, f"{np.median(bests):+.3f} ({min(bests):+.3f} to {max(bests):+.3f})", _ert_cell(to_target[method], runs),
+                _ert_cell(to_violation[method], runs), f"{sum(c for _, c, _ in rows):.1f}", f"{sum(w for _, _, w in rows):.1f}",
+            ])
+        from harness.output.tables import text_table
+
+        for line in text_table(headers, table):
+            out("    " + line)
+        medians = {m: float(np.median([min(v) for v, _, _ in rows])) for m, rows in found.items()}
+        out(f"    median lowest margin: CMA-ES {medians['cmaes'] - medians['random']:+.3f} m against random sampling at {runs} runs")
+        ratios[case], text = _ratio_text("runs to within 5 %", to_target, runs)
+        out(f"    {text}")
+        if all(math.isfinite(r) for r in to_violation["cmaes"]):
+            needed = int(max(to_violation["cmaes"]))
+            hits = sum(r <= needed for r in to_violation["random"])
+            out(f"    {_ratio_text('runs to a violation', to_violation, runs)[1]}; CMA-ES found one within {needed} runs with every seed, "
+                f"random sampling within {needed} runs with {hits} of {repeats}")
+    return ratios

@@ -300,7 +300,7 @@ def cmd_bench(args) -> int:
         problems.append(Problem("--repeats", args.repeats, "a number of repeats >= 1"))
     if args.duration is not None and not 0 < args.duration <= 3600:
         problems.append(Problem("--duration", args.duration, "simulated seconds > 0 and <= 3600"))
-    if args.runs < 1 or args.workers < 1:
+    if (args.runs is not None and args.runs < 1) or (args.workers is not None and args.workers < 1):
         problems.append(Problem("--runs/--workers", [args.runs, args.workers], "integers >= 1"))
     if problems:
         raise ConfigError("harness bench", problems)
@@ -314,7 +314,9 @@ def cmd_bench(args) -> int:
     elif args.what == "record":
         bench.bench_record(aircraft=args.aircraft or "aerosonde", **given)
     elif args.what == "sweep":
-        bench.bench_sweep(runs=args.runs, workers=args.workers)
+        bench.bench_sweep(runs=args.runs or 24, workers=args.workers or 2)
+    elif args.what == "falsify":
+        bench.bench_falsify(runs=args.runs or 300, workers=args.workers or 1, **({"repeats": args.repeats} if args.repeats else {}))
     elif args.what == "compare":
         bench.bench_compare(sizes=args.sizes, laws=_bench_laws(args.laws), **({"repeats": args.repeats} if args.repeats else {}))
     else:
@@ -444,14 +446,20 @@ def make_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="performance benchmarks (CPU time beside wall time; ratios of CPU times in one process)")
     bench.add_argument(
-        "what", choices=("unicycle", "record", "6dof", "sweep", "compare"),
+        "what", choices=("unicycle", "record", "6dof", "sweep", "compare", "falsify"),
         help="unicycle: throughput, scaling, memory and per-stage split of unicycle fleets; record: the cost and size of recording; "
         "6dof: bare JSBSim stepping against the full harness; sweep: parallel speed-up of a 6-DOF campaign; "
-        "compare: one law step of each law against the paper's law",
+        "compare: one law step of each law against the paper's law; falsify: runs CMA-ES and random sampling need to reach the lowest margin",
     )
     bench.add_argument("--laws", metavar="A,B,...", help="compare: the laws timed (default: every installed law; roelofsen2015 always, as the ratios' base)")
-    bench.add_argument("--runs", type=int, default=24, help="sweep: runs in the campaign (default 24: enough that starting the workers does not dominate)")
-    bench.add_argument("--workers", type=int, default=2, help="sweep: processes to compare against one (default 2)")
+    bench.add_argument(
+        "--runs", type=int, default=None,
+        help="sweep: runs in the campaign (default 24: enough that starting the workers does not dominate); falsify: each search's budget (default 300)",
+    )
+    bench.add_argument(
+        "--workers", type=int, default=None,
+        help="sweep: processes to compare against one (default 2); falsify: local processes (default 1: all the CPU time in this process)",
+    )
     bench.add_argument(
         "--sizes", type=int, nargs="+", default=None, metavar="N",
         help="fleet sizes (default: unicycle 2 10 100 1000 5000; 6dof 1 10 50; compare 10 100; record: unicycle 100 and 1000, 6-DOF 10; "
@@ -459,7 +467,7 @@ def make_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("--aircraft", default=None, help="aircraft profile (default: 6dof both shipped, aerosonde and c172p; record aerosonde)")
     bench.add_argument("--duration", type=float, metavar="S", help="simulated seconds per run (default: unicycle 200 s at 2 agents down to 2 s at 5000; 6dof 30; record 20-120)")
-    bench.add_argument("--repeats", type=int, default=None, help="best of this many runs (default: 3; record 2)")
+    bench.add_argument("--repeats", type=int, default=None, help="best of this many runs (default: 3; record 2); falsify: seeds per method (default 5)")
     bench.set_defaults(func=cmd_bench)
 
     gains = sub.add_parser("gains", help="linearize an aircraft, check (or design) its inner-loop gains, write a report")
@@ -517,6 +525,10 @@ def make_parser() -> argparse.ArgumentParser:
     from harness.figures import add_parser as add_figure_parser
 
     add_figure_parser(sub, MODES)
+
+    from harness.search.command import add_parser as add_falsify_parser
+
+    add_falsify_parser(sub, aircraft_path_arg)
     return parser
 
 

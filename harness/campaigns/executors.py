@@ -7,6 +7,7 @@ an interrupt kills them at once (their unfinished runs are redone on
 resume), and a worker whose parent has died exits by itself.
 """
 
+import contextlib
 import os
 import re
 import socket
@@ -71,6 +72,21 @@ class LocalExecutor:
         if workers < 1:
             raise ConfigError("--workers", [Problem("", workers, "a number of processes >= 1")])
         self.workers = workers
+        self._pool = None  # kept between run() calls inside session()
+        self._keep = False
+
+    @contextlib.contextmanager
+    def session(self):
+        """One pool of workers for every run() inside the block (a search's generations, each a
+        batch): started once, not once per batch; stopped when the block ends."""
+        self._keep = True
+        try:
+            yield self
+        finally:
+            self._keep = False
+            pool, self._pool = self._pool, None
+            if pool is not None:
+                pool.shutdown(wait=True)
 
     def run(self, tasks, fn=run_one):
         """Yield ``(spec, fn(*args))`` as tasks finish; ``tasks`` is an iterable of (spec, args)."""
@@ -83,7 +99,9 @@ class LocalExecutor:
         from concurrent.futures.process import BrokenProcessPool
 
         context = multiprocessing.get_context("spawn")  # no JSBSim state crosses a fork
-        pool = concurrent.futures.ProcessPoolExecutor(self.workers, mp_context=context, initializer=_worker_start, initargs=(os.getpid(),))
+        pool = self._pool or concurrent.futures.ProcessPoolExecutor(self.workers, mp_context=context, initializer=_worker_start, initargs=(os.getpid(),))
+        if self._keep:
+            self._pool = pool
         tasks = iter(tasks)
         pending = {}  # a few runs per worker in flight: a campaign's tasks are made as they are needed
         finished = 0
@@ -105,9 +123,11 @@ class LocalExecutor:
                     finished += 1
                     yield spec, row
         except BaseException:
+            self._pool = None
             _stop(pool)
             raise
-        pool.shutdown(wait=True)
+        if not self._keep:
+            pool.shutdown(wait=True)
 
 
 _MAIN_GUARD = re.compile(r"""^\s*if\s+__name__\s*==\s*["']__main__["']\s*:""", re.MULTILINE)
