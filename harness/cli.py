@@ -1,5 +1,5 @@
 """The command line: ``harness run``, ``check``, ``view``, ``snapshot``, ``bench``, ``gains``,
-``sweep``, ``baseline``, ``aircraft``, ``reference``, ``plot``, ``figure``.
+``sweep``, ``baseline``, ``aircraft``, ``reference``, ``plot``, ``figure``, ``falsify``.
 
 Exit status: 0 when the run completed and its [expect] holds, 1 when it does
 not (or the run failed), 2 on bad input (with a message, never a traceback),

@@ -5,12 +5,14 @@ import csv
 import json
 import math
 import shutil
+import signal
+import time
 import tomllib
 
 import numpy as np
 import pytest
 
-from conftest import CROSSING, FAST, REGRESSION, ROOT, cli, verify_rrd
+from conftest import CROSSING, FAST, REGRESSION, ROOT, cli, harness_popen, verify_rrd
 from harness.campaigns.executors import LocalExecutor, run_one
 from harness.config.schema import ConfigError
 from harness.search.falsify import load_falsification, run_falsification
@@ -229,3 +231,39 @@ def test_no_violation_is_said_not_to_be_evidence_of_safety(tmp_path):
     assert "no violation found in 6 runs (lowest margin +" in stdout and "not evidence of safety outside the points flown" in stdout
     doc = json.loads((tmp_path / "falsify" / "crossing" / "falsify.json").read_text())
     assert doc["violation_found"] is False and doc["best"]["objective"] > 0
+
+
+def test_an_interrupted_search_resumes_flying_only_the_rest(tmp_path):
+    args = ("falsify", CROSSING, "--over", "encounter.angle_deg=20.0:160.0", "--over", "law.K_per_s=0.3:1.2", "--set", FAST[0],
+            "--budget", 12, "--population", 6, "--workers", 1)
+    # the numpy specification flies a run in a few tenths of a second, so the interrupt lands mid-search
+    proc = harness_popen(*args, "--out", tmp_path, env={"HARNESS_KERNELS": "numpy"})
+    runs = tmp_path / "falsify" / "crossing" / "runs"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and len(list(runs.glob("*.json"))) < 3:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "run the same command to resume" in err and "Traceback" not in err
+    done = len(list(runs.glob("*.json")))
+    assert 3 <= done < 12
+    code, out, err = cli(*args, "--out", tmp_path)
+    assert code in (0, 1), err
+    assert f"runs: {12 - done} flown, {done} read back" in out
+    assert cli(*args, "--out", tmp_path / "fresh")[0] == code
+    history = (tmp_path / "falsify" / "crossing" / "history.csv").read_text()
+    assert history == (tmp_path / "fresh" / "falsify" / "crossing" / "history.csv").read_text()
+
+
+def test_bench_falsify_prints_both_methods_and_their_ratio():
+    from harness.bench import bench_falsify
+
+    lines = []
+    ratios = bench_falsify(runs=12, repeats=1, cases=("turn_limited_seed6",), out=lines.append)
+    text = "\n".join(lines)
+    for column in ("best margin: median (range), m", "ERT to within 5 %", "ERT to a violation", "CPU s", "wall s"):
+        assert column in text
+    assert "\n    cmaes " in text and "\n    random " in text and "best known" in text
+    # the ratio's line: a ratio, a bound, or (at this tiny budget) that CMA-ES did not reach the target
+    assert "turn_limited_seed6" in ratios and any(line.strip().startswith("runs to within 5 %") for line in lines)

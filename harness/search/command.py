@@ -1,7 +1,6 @@
 """``harness falsify FILE --over KEY=LOW:HIGH ...``: the arguments and the command."""
 
 import os
-import sys
 from pathlib import Path
 
 from harness.config.schema import ConfigError, Problem
