@@ -83,6 +83,16 @@ def test_integer_keys_take_integers_within_their_bounds():
     assert {dict(e.point)["n"] for e in rnd.evaluations} == set(range(-3, 6))  # 120 draws over 9 values: each drawn
 
 
+def test_a_single_key_is_searched_too():
+    space = parse_over(["x=-1.0:3.0"])
+    for method in ("cmaes", "random"):
+        res = search(lambda points: [(dict(p)["x"] - 2.2) ** 2 for p in points], space, 60, method, 0)
+        assert all(len(e.point) == 1 for e in res.evaluations)
+        assert abs(dict(res.best.point)["x"] - 2.2) < 0.05  # 60 runs on a 4-wide line: either method lands this close
+    cma, rnd = (search(lambda points: [(dict(p)["x"] - 2.2) ** 2 for p in points], space, 60, m, 0) for m in ("cmaes", "random"))
+    assert cma.best.objective < rnd.best.objective  # CMA-ES converges on a parabola; uniform draws only sample it
+
+
 def test_a_point_without_a_value_is_never_the_best_and_the_search_goes_on():
     space = parse_over(BOX)
 

@@ -108,7 +108,8 @@ def _random(objective_batch, space: Space, budget: int, seed: int, population: i
 
 class _Coordinates:
     """CMA-ES's coordinates for a box: a real key's fraction of its range, an integer key's value
-    (pycma rounds integer coordinates; its step there is scaled by the number of values)."""
+    (pycma rounds integer coordinates; its step there is scaled by the number of values). pycma
+    does not run in one dimension, so a one-key box gets a second coordinate that no point reads."""
 
     def __init__(self, space: Space):
         self.space = space
@@ -116,6 +117,8 @@ class _Coordinates:
         self.lower = [d.low - 0.5 if d.integer else 0.0 for d in space.dims]
         self.upper = [d.high + 0.5 if d.integer else 1.0 for d in space.dims]
         self.stds = [float(d.levels) if d.integer else 1.0 for d in space.dims]
+        if len(space.dims) == 1:  # the unused coordinate
+            self.lower, self.upper, self.stds = self.lower + [0.0], self.upper + [1.0], self.stds + [1.0]
 
     def centre(self) -> list[float]:
         return [0.5 * (lo + hi) for lo, hi in zip(self.lower, self.upper)]
