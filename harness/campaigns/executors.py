@@ -194,6 +194,7 @@ class DaskExecutor:
         except OSError as exc:
             raise ConfigError("--scheduler", [Problem("", address, f"a reachable Dask scheduler (nothing answered within {CONNECT_TIMEOUT_S:g} s: {exc})")]) from None
         self.address, self._url = address, f"{scheme}://{host}:{port}"
+        self._keep = False  # inside session(): the connection stays open between run() calls
         self.client = self._connect()
 
     def _connect(self):
@@ -232,8 +233,21 @@ class DaskExecutor:
                 yield futures[future], row
         finally:
             self.client.cancel(list(futures))
-            self.client.close()
-            self.client = None
+            if not self._keep:
+                self.client.close()
+                self.client = None
+
+    @contextlib.contextmanager
+    def session(self):
+        """One connection for every run() inside the block (a search's batches), closed when it ends."""
+        self._keep = True
+        try:
+            yield self
+        finally:
+            self._keep = False
+            if self.client is not None:
+                self.client.close()
+                self.client = None
 
 
 def executor_for(workers: int, scheduler: str | None):

@@ -80,7 +80,8 @@ def cmd_estimate(args) -> int:
 
     def fly():
         try:
-            return run_estimate(study, settings, out_dir, executor, progress)
+            with executor.session():  # one pool of workers (or one cluster connection) for every batch
+                return run_estimate(study, settings, out_dir, executor, progress)
         except (BudgetExhausted, RunFailed) as exc:
             return exc
 

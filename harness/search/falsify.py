@@ -15,7 +15,6 @@ counterexample. Every point is flown by a :class:`harness.campaigns.points.Point
   the margin it reached before it ended; it is flagged, and the report lists it.
 """
 
-import contextlib
 import copy
 import shlex
 from dataclasses import dataclass
@@ -161,7 +160,7 @@ def run_falsification(f: Falsification, executor, progress=None) -> Outcome:
 
     if progress:
         progress(0, f.budget, 0)
-    with getattr(executor, "session", contextlib.nullcontext)():  # local workers: one pool for every generation
+    with executor.session():  # one pool of workers (or one cluster connection) for every generation
         result = search(objective_batch, f.space, f.budget, f.method, f.seed, f.population)
     return Outcome(f, result, tuple(rows), runner.flown, runner.reused)
 
