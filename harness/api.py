@@ -258,6 +258,108 @@ def compare(suite, laws, *, mode: str | None = None, workers: int | None = None,
                          out_dir / "report.md", tuple(out_dir / p for p in outputs["plots"]), ran)
 
 
+@dataclass(frozen=True, eq=False)
+class FalsifyResult:
+    """One falsification: its history as a DataFrame, the worst case found and the files written."""
+
+    name: str
+    history: "pandas.DataFrame"  # history.csv: one row per run, in the order the search flew them
+    objective: str  # the limit state minimised (margin, nmac, well_clear or a volume)
+    lowest: float | None  # the lowest objective found (run units; negative: the requirement is violated)
+    best: dict | None  # the worst case's values, key -> value
+    violation: bool
+    out_dir: Path  # OUT/falsify/<name>/
+    worst_dir: Path | None  # the worst case as a scenario of its own, flown (None if no run completed)
+    report_path: Path
+    kept: Path | None  # keep/<name>.toml, when asked
+    ran: int  # runs flown by this call (the others were read back from a previous pass)
+
+
+def falsify(file, over, *, objective="margin", budget=200, method="cmaes", seed=0, population=None, mode="unicycle", set=(),
+            workers=None, out="runs", scheduler=None, name=None, keep=None, aircraft_path=(), progress=True) -> FalsifyResult:
+    """Search the box ``over`` of scenario keys for the run of lowest ``objective``, as ``harness falsify`` does
+    (docs/falsify.md), into ``OUT/falsify/<name>/``; an interrupted search resumes when called again.
+
+    ``over``: ``{"encounter.angle_deg": (20.0, 160.0), ...}`` or ``["KEY=LOW:HIGH", ...]`` (integer bounds: an
+    integer key). ``keep``: a folder that gets the worst case with its ``[expect]``. Workers are processes that
+    import the caller's script again: call it under ``if __name__ == "__main__":``.
+
+        result = falsify("scenarios/encounters/crossing.toml", {"encounter.angle_deg": (20.0, 160.0)}, budget=60)
+        result.lowest, result.best
+    """
+    import pandas as pd
+
+    from harness.campaigns.executors import executor_for
+    from harness.search.falsify import fly_worst, keep_worst, load_falsification, run_falsification
+    from harness.search.report import write_outputs
+
+    texts = [f"{k}={lo!r}:{hi!r}" for k, (lo, hi) in over.items()] if isinstance(over, dict) else list(over)
+    f = load_falsification(file, texts, objective, budget, method, seed, population, mode, tuple(set), _dirs(aircraft_path, "falsify"), out, name)
+    executor = executor_for(workers or os.cpu_count() or 1, scheduler)
+    show = campaign_progress(f"falsify {f.name}") if progress is True else (progress or None)
+    outcome = run_falsification(f, executor, progress=show)
+    worst = fly_worst(outcome) if outcome.best is not None else None
+    write_outputs(outcome, worst)
+    kept = keep_worst(outcome, Path(keep)) if keep is not None and worst is not None else None
+    best = outcome.best
+    return FalsifyResult(
+        f.name, pd.read_csv(f.out_dir / "history.csv"), f.objective, None if best is None else best.objective,
+        None if best is None else dict(best.point), outcome.violation, f.out_dir, f.out_dir / "worst" if worst is not None else None,
+        f.out_dir / "report.md", kept, outcome.flown,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class EstimateResult:
+    """One rare-event estimate: its figures, its samples as a DataFrame and the files written."""
+
+    name: str
+    estimate: "harness.reliability.result.Estimate"  # probability, CoV, interval, runs, MC equivalent, risk ratio
+    samples: "pandas.DataFrame"  # samples.csv: every run, in order, with its weight where it has one
+    out_dir: Path  # OUT/estimate/<name>/
+    report_path: Path
+    plot_path: Path
+    ran: int  # runs flown by this call (the others were read back from a previous pass)
+
+
+def estimate(file, *, event="intrusion", method="monte_carlo", budget=None, target_cov=None, seed=None, risk_ratio=False,
+             mode=None, set=(), workers=None, out="runs", scheduler=None, name=None, batch=100, stage_size=None,
+             aircraft_path=(), progress=True) -> EstimateResult:
+    """The probability of ``event`` over the distribution sweep file ``file`` declares, as ``harness estimate``
+    does (docs/estimate.md), into ``OUT/estimate/<name>/``; an interrupted estimate resumes when called again.
+
+    ``progress``: True for a line on stderr per batch, False for none, or a callable
+    ``(law, runs, budget, stage)``. Raises ConfigError on bad input, and
+    :class:`harness.reliability.limit_state.BudgetExhausted` / ``RunFailed`` when no estimate can be made.
+
+        result = estimate("scenarios/estimates/head_on_1e-4.toml", method="importance", target_cov=0.3)
+        result.estimate.probability, result.estimate.cov
+    """
+    import pandas as pd
+
+    from harness.campaigns.executors import executor_for
+    from harness.reliability.command import prepare_estimate
+    from harness.reliability.estimate import run_estimate
+    from harness.reliability.report import write_outputs
+
+    workers = workers or os.cpu_count() or 1
+    study, settings, out_dir = prepare_estimate(
+        file, event=event, method=method, budget=budget, target_cov=target_cov, seed=seed, batch=batch, stage_size=stage_size,
+        risk_ratio=risk_ratio, mode=mode, sets=tuple(set), aircraft_path=_dirs(aircraft_path, "estimate"), out=out, name=name, workers=workers,
+    )
+    executor = executor_for(workers, scheduler)
+    if progress is True:
+        def progress(law, n, b, stage):
+            print(f"estimate {out_dir.name} [{law}, {settings.method}]: {stage}: {n} runs", file=sys.stderr, flush=True)
+    runs_before = len(list((out_dir / "runs").glob("*.json")))
+    with executor.session():
+        flown = run_estimate(study, settings, out_dir, executor, progress or None)
+    paths = write_outputs(study, flown, out_dir)
+    ran = len(list((out_dir / "runs").glob("*.json"))) - runs_before
+    return EstimateResult(out_dir.name, flown.estimate, pd.read_csv(out_dir / "samples.csv"), out_dir, out_dir / "report.md",
+                          next(p for p in paths if p.suffix == ".png"), ran)
+
+
 def analyse_gains(aircraft, *, set=None, aircraft_path=(), progress=True):
     """Judge an aircraft's inner-loop gains, as ``harness gains AIRCRAFT`` does, without writing a report.
 

@@ -136,3 +136,39 @@ def test_analyse_gains_takes_a_name_on_aircraft_path_or_a_profile_file(own_aircr
     margins = [[lp.margins for lp in p.loops] for p in by_name.points]
     assert margins == [[lp.margins for lp in p.loops] for p in by_file.points]  # one file, the same analysis, bit for bit
     assert by_name.passed  # the c172p's gains, under another name
+
+
+def test_falsify_finds_the_planted_intrusion_and_returns_its_history(tmp_path):
+    from harness import falsify
+
+    # head on, avoidance off: the margin is |miss| - 2, lowest (-2) at miss 0, inside the box
+    result = falsify(ROOT / "scenarios" / "estimates" / "head_on_parallel.toml", {"encounter.miss_m": (-3.0, 5.0)},
+                     budget=24, workers=1, out=tmp_path, progress=False, keep=tmp_path / "kept")
+    assert result.violation and result.lowest < 0
+    assert len(result.history) == 24 and result.ran == 24
+    assert result.history.objective.min() == result.lowest
+    assert (result.worst_dir / "recording.rrd").is_file() and result.kept.is_file()
+    again = falsify(ROOT / "scenarios" / "estimates" / "head_on_parallel.toml", {"encounter.miss_m": (-3.0, 5.0)},
+                    budget=24, workers=1, out=tmp_path, progress=False)
+    assert again.ran == 0 and again.lowest == result.lowest  # resumed: every run read back, same search
+
+
+def test_estimate_returns_its_figures_and_samples(tmp_path):
+    from harness import estimate
+
+    result = estimate(ROOT / "scenarios" / "estimates" / "head_on_1e-2.toml", method="monte_carlo", budget=200, workers=1,
+                      out=tmp_path, progress=False)
+    e = result.estimate
+    assert e.runs == 200 == len(result.samples) and result.ran == 200
+    assert e.events == int((result.samples.min_margin_m < 0).sum()) == int(result.samples.event.sum())
+    assert result.plot_path.is_file() and result.report_path.is_file()
+
+
+def test_falsify_and_estimate_bad_input_is_a_config_error(tmp_path):
+    from harness import estimate, falsify
+
+    with pytest.raises(ConfigError, match="--over"):
+        falsify(ROOT / "scenarios" / "estimates" / "head_on_parallel.toml", ["encounter.miss_m=5:1"], out=tmp_path, progress=False)
+    with pytest.raises(ConfigError, match="--method"):
+        estimate(ROOT / "scenarios" / "estimates" / "head_on_1e-2.toml", method="bogus", out=tmp_path, progress=False)
+    assert not any(tmp_path.iterdir())

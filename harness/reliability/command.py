@@ -30,49 +30,62 @@ def add_parser(sub, aircraft_path_arg, modes):
     p.set_defaults(func=cmd_estimate)
 
 
-def _check_arguments(args) -> list[Problem]:
+def _check_options(budget, target_cov, method, seed, batch, stage_size, workers, name) -> list[Problem]:
     problems = []
-    if args.budget is not None and args.budget < 1:
-        problems.append(Problem("--budget", args.budget, "a number of runs >= 1"))
-    if args.target_cov is not None and not 0 < args.target_cov < 1:
-        problems.append(Problem("--target-cov", args.target_cov, "a coefficient of variation > 0 and < 1"))
-    if args.target_cov is not None and args.method == "subset":
-        problems.append(Problem("--target-cov", args.target_cov, "monte_carlo or importance only: subset sampling's cost is set by its levels (--stage-size)"))
-    if args.seed is not None and not 0 <= args.seed < 2**32 - 1:
-        problems.append(Problem("--seed", args.seed, "an integer >= 0 and < 2^32 - 1 (OpenTURNS' generator seed)"))
-    if args.batch < 1:
-        problems.append(Problem("--batch", args.batch, "a number of runs >= 1"))
-    if args.stage_size is not None and args.stage_size < 1:
-        problems.append(Problem("--stage-size", args.stage_size, "a number of runs >= 1"))
-    if args.workers < 1:
-        problems.append(Problem("--workers", args.workers, "a number of processes >= 1"))
-    if args.name is not None and (not args.name or "/" in args.name or args.name.startswith(".")):
-        problems.append(Problem("--name", args.name, "a folder name: letters, digits, _ . - (no path separators, not starting with a dot)"))
+    if method not in METHODS:
+        problems.append(Problem("--method", method, f"one of {', '.join(METHODS)}"))
+    if budget is not None and budget < 1:
+        problems.append(Problem("--budget", budget, "a number of runs >= 1"))
+    if target_cov is not None and not 0 < target_cov < 1:
+        problems.append(Problem("--target-cov", target_cov, "a coefficient of variation > 0 and < 1"))
+    if target_cov is not None and method == "subset":
+        problems.append(Problem("--target-cov", target_cov, "monte_carlo or importance only: subset sampling's cost is set by its levels (--stage-size)"))
+    if seed is not None and not 0 <= seed < 2**32 - 1:
+        problems.append(Problem("--seed", seed, "an integer >= 0 and < 2^32 - 1 (OpenTURNS' generator seed)"))
+    if batch < 1:
+        problems.append(Problem("--batch", batch, "a number of runs >= 1"))
+    if stage_size is not None and stage_size < 1:
+        problems.append(Problem("--stage-size", stage_size, "a number of runs >= 1"))
+    if workers < 1:
+        problems.append(Problem("--workers", workers, "a number of processes >= 1"))
+    if name is not None and (not name or "/" in name or name.startswith(".")):
+        problems.append(Problem("--name", name, "a folder name: letters, digits, _ . - (no path separators, not starting with a dot)"))
     return problems
+
+
+def prepare_estimate(file, *, event="intrusion", method="monte_carlo", budget=None, target_cov=None, seed=None, batch=100,
+                     stage_size=None, risk_ratio=False, mode=None, sets=(), aircraft_path=(), out="runs", name=None, workers=1):
+    """(study, settings, output folder) of one estimate: every option and the file checked before anything flies."""
+    from harness.config.search import extra_dirs
+    from harness.reliability.estimate import Settings, default_stage_size
+    from harness.reliability.study import load_study
+
+    if problems := _check_options(budget, target_cov, method, seed, batch, stage_size, workers, name):
+        raise ConfigError("harness estimate", problems)
+    study = load_study(file, event, mode, tuple(sets), extra_dirs(aircraft_path))
+    budget = budget or study.samples
+    batch = min(batch, budget)
+    stage = stage_size or default_stage_size(method, budget, batch)
+    if method != "monte_carlo" and stage < batch:
+        raise ConfigError("harness estimate", [Problem("--stage-size", stage, f"at least one batch ({batch} runs; see --batch)")])
+    settings = Settings(method, budget, target_cov, study.seed if seed is None else seed, batch, stage, risk_ratio)
+    return study, settings, Path(out) / "estimate" / (name or study.name)
 
 
 def cmd_estimate(args) -> int:
     from harness.campaigns.executors import executor_for
     from harness.cli import EXIT_FAILED, EXIT_OK, _resumable
-    from harness.config.search import extra_dirs
     from harness.output.text import printable
-    from harness.reliability.estimate import Settings, default_stage_size, run_estimate
+    from harness.reliability.estimate import run_estimate
     from harness.reliability.limit_state import BudgetExhausted, RunFailed
     from harness.reliability.report import outcome_lines, write_outputs
-    from harness.reliability.study import load_study
 
-    if problems := _check_arguments(args):
-        raise ConfigError("harness estimate", problems)
-    study = load_study(args.file, args.event, args.mode, args.set, extra_dirs(args.aircraft_path))
-    budget = args.budget or study.samples
-    batch = min(args.batch, budget)
-    method = args.method
-    stage = args.stage_size or default_stage_size(method, budget, batch)
-    if method != "monte_carlo" and stage < batch:
-        raise ConfigError("harness estimate", [Problem("--stage-size", stage, f"at least one batch ({batch} runs; see --batch)")])
-    settings = Settings(method, budget, args.target_cov, study.seed if args.seed is None else args.seed, batch, stage, args.risk_ratio)
-    name = args.name or study.name
-    out_dir = Path(args.out) / "estimate" / name
+    study, settings, out_dir = prepare_estimate(
+        args.file, event=args.event, method=args.method, budget=args.budget, target_cov=args.target_cov, seed=args.seed, batch=args.batch,
+        stage_size=args.stage_size, risk_ratio=args.risk_ratio, mode=args.mode, sets=args.set, aircraft_path=args.aircraft_path,
+        out=args.out, name=args.name, workers=args.workers,
+    )
+    name, method = out_dir.name, settings.method
     executor = executor_for(args.workers, args.scheduler)
 
     def progress(law, n, b, stage_label):

@@ -44,6 +44,7 @@ def add_parser(sub, aircraft_path_arg) -> None:
 def falsify_command(args) -> int:
     from harness.campaigns.executors import executor_for
     from harness.cli import EXIT_FAILED, EXIT_OK, _resumable  # the command line's interrupt guard, shared with sweep and compare
+    from harness.config.search import extra_dirs
     from harness.output.progress import campaign_progress
     from harness.output.text import printable
     from harness.search.falsify import fly_worst, keep_worst, load_falsification, run_falsification
@@ -51,7 +52,7 @@ def falsify_command(args) -> int:
 
     f = load_falsification(
         args.file, args.over, args.objective, args.budget, args.method, args.seed, args.population,
-        args.mode, args.set, args.aircraft_path, args.out, args.name,
+        args.mode, args.set, extra_dirs(args.aircraft_path), args.out, args.name,
     )
     if args.keep is not None and Path(args.keep).exists() and not Path(args.keep).is_dir():
         raise ConfigError("harness falsify", [Problem("--keep", args.keep, "a folder (it is a file)")])
