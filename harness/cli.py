@@ -8,22 +8,27 @@ not (or the run failed), 2 on bad input (with a message, never a traceback),
 """
 
 import argparse
-import contextlib
 import os
 import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
 from harness.airframes.arguments import add_parser as add_aircraft_parser
 from harness.campaigns import baseline
+from harness.campaigns.resume import resumable
 from harness.config.schema import ABSENT, ConfigError, Problem
+from harness.output.interrupts import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_OK,
+    EXIT_UNAVAILABLE,
+    Interrupted,
+    interrupts,
+)
 from harness.output.progress import campaign_progress, progress_printer
 from harness.output.text import printable
 from harness.sim.setup import MODES
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_UNAVAILABLE = 0, 1, 2, 3
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,87 +46,16 @@ def _version() -> str:
         return "unknown (not installed)"
 
 
-class Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM arrived; ``status`` is the exit status it asks for (an interrupt, so
-    what catches Exception, such as one campaign run's error handling, lets it through)."""
-
-    def __init__(self, signum: int):
-        self.status = 128 + signum
-        super().__init__(signal.Signals(signum).name)
-
-
-def _compiling() -> bool:
-    """This thread is inside numba's compiler (compiling a kernel or loading it from its cache)."""
-    lock = sys.modules.get("numba.core.compiler_lock")
-    return lock is not None and lock.global_compiler_lock.is_locked()
-
-
-def _when_compiler_done(callback):
-    """Call ``callback`` as this thread leaves numba's compiler (its outermost lock released);
-    returns the listener, to unregister. What the callback raises leaves numba's call as an
-    exception of the caller's, not from inside one of the compiler's ctypes callbacks."""
-    from numba.core import event
-    from numba.core.compiler_lock import global_compiler_lock
-
-    class Done(event.Listener):
-        fired = False
-
-        def on_start(self, e):
-            pass
-
-        def on_end(self, e):
-            if not self.fired and not global_compiler_lock.is_locked():
-                self.fired = True
-                callback()
-
-    listener = Done()
-    event.register("numba:compiler_lock", listener)
-    return listener
-
-
-@contextlib.contextmanager
-def interrupts():
-    """SIGINT and SIGTERM raise :class:`Interrupted` once; from then on both are ignored, so
-    the cleanup that follows (closing a recording, stopping workers) cannot be cut short.
-    One that arrives while numba compiles is raised as the compiler finishes: raised inside,
-    it could land in one of the compiler's ctypes callbacks, which would swallow it."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    deferred = []  # the signal that arrived inside the compiler, and the listener raising it
-
-    def interrupt(signum):
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        raise Interrupted(signum)
-
-    def handler(signum, frame):
-        if _compiling():
-            if not deferred:
-                deferred.extend((signum, _when_compiler_done(lambda: interrupt(signum))))
-            return
-        interrupt(signum)
-
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-        if deferred:
-            from numba.core import event
-
-            event.unregister("numba:compiler_lock", deferred[1])
 
 
 def cmd_run(args) -> int:
     from harness.config.scenario import load_scenario
     from harness.config.search import extra_dirs
+    from harness.flight import check_step, fly, record_every_ticks
     from harness.output.files import RunFolder, write_json_atomic
     from harness.results.console import render
     from harness.results.convergence import render_step_check
     from harness.results.timeseries import FILE_NAME, ParquetSink
-    from harness.flight import check_step, fly, record_every_ticks
     from harness.sim.setup import prepare_run
 
     scenario = load_scenario(args.scenario, args.set, extra_dirs(args.aircraft_path))
@@ -193,7 +127,12 @@ def cmd_check(args) -> int:
 
 
 def cmd_reference(args) -> int:
-    from harness.config.reference import law_command, profile_reference, scenario_reference, sweep_reference
+    from harness.config.reference import (
+        law_command,
+        profile_reference,
+        scenario_reference,
+        sweep_reference,
+    )
 
     if args.law is not None or args.what == "laws":
         return law_command(args.law or "")
@@ -250,7 +189,11 @@ def cmd_snapshot(args) -> int:
     import subprocess
     import tempfile
 
-    from harness.recording.snapshot import UnreadableRecording, snapshot_blueprint, static_scene
+    from harness.recording.snapshot import (
+        UnreadableRecording,
+        snapshot_blueprint,
+        static_scene,
+    )
 
     recording = _recording_of(args.run)
     size = args.size.lower().split("x")
@@ -341,21 +284,6 @@ def cmd_gains(args) -> int:
     return gains_command(args.aircraft, args.set or [], args.write, Path(args.out), progress_printer(f"gains {args.aircraft}"), dirs)
 
 
-def _resumable(command: str, out_dir: Path, stored: str, fly):
-    """``fly()``'s result, or, when it is interrupted or aborted, None and the exit status after
-    saying how many finished runs (``out_dir/runs/<stored>``) are kept for the same command to resume."""
-    from harness.campaigns.executors import CampaignAborted
-
-    with interrupts():  # the executor stops its workers with further signals ignored
-        try:
-            return fly(), None
-        except (Interrupted, CampaignAborted) as exc:
-            done = len(list((out_dir / "runs").glob(stored)))
-            why = f"stopped: {exc}" if isinstance(exc, CampaignAborted) else "interrupted"
-            print(f"\nharness {command}: {why}; {done} finished runs are kept in {printable(out_dir / 'runs')}: run the same command to resume", file=sys.stderr)
-            return None, EXIT_FAILED if isinstance(exc, CampaignAborted) else exc.status
-
-
 def cmd_sweep(args) -> int:
     from harness.campaigns.executors import executor_for
     from harness.campaigns.report import print_outcome, write_outputs
@@ -366,7 +294,7 @@ def cmd_sweep(args) -> int:
     campaign = load_sweep(args.file, extra_dirs(args.aircraft_path))
     out_dir = Path(args.out) / campaign.name
     executor = executor_for(args.workers, args.scheduler)
-    flown, status = _resumable("sweep", out_dir, "*.json", lambda: run_campaign(
+    flown, status = resumable("sweep", out_dir, "*.json", lambda: run_campaign(
         campaign, out_dir, executor, progress=campaign_progress(f"sweep {campaign.name}"),
         linear_progress=campaign_progress(f"sweep {campaign.name}: linear figures", unit="gain sets"),
     ))
@@ -386,7 +314,7 @@ def cmd_compare(args) -> int:
     comparison = load_comparison(args.suite, args.laws, args.mode, args.name, args.set, args.law_set, args.lookahead_s, extra_dirs(args.aircraft_path))
     out_dir = Path(args.out) / "compare" / comparison.name
     executor = executor_for(args.workers, args.scheduler)
-    flown, status = _resumable("compare", out_dir, "*/*.json", lambda: run_comparison(
+    flown, status = resumable("compare", out_dir, "*/*.json", lambda: run_comparison(
         comparison, out_dir, executor, progress=campaign_progress(f"compare {comparison.name}")))
     if flown is None:
         return status
@@ -490,7 +418,8 @@ def make_parser() -> argparse.ArgumentParser:
     aircraft_path_arg(sweep)
     sweep.set_defaults(func=cmd_sweep)
 
-    from harness.campaigns.compare import DEFAULT_LOOKAHEAD_S, MODES as COMPARE_MODES, REFERENCE_LAW
+    from harness.campaigns.compare import DEFAULT_LOOKAHEAD_S, REFERENCE_LAW
+    from harness.campaigns.compare import MODES as COMPARE_MODES
 
     compare = sub.add_parser("compare", help="fly the same encounters with several laws and tabulate them against the navigation_only reference")
     compare.add_argument("suite", metavar="SUITE", help="a scenario file, a folder of scenario files, or a sweep file (its design x seeds)")

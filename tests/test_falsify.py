@@ -220,7 +220,7 @@ def test_resumed_and_two_worker_searches_give_the_same_history(tmp_path):
     (["--over", "encounter.angle_deg=90.0:30.0"], ["--over encounter.angle_deg", "LOW < HIGH"]),
     (["--over", "encounter.angel_deg=30.0:90.0"], ["--over", "angel_deg"]),  # not a key of the file: caught loading the box
     (["--over", "encounter.angle_deg=0.0:90.0"], ["--over", "encounter.angle_deg=0", "do not touch"]),  # a corner that does not load
-    (["--over", "encounter.angle_deg=30.0:90.0", "--objective", "nmca"], ["--objective", "nmca", "did you mean nmac"]),
+    (["--over", "encounter.angle_deg=30.0:90.0", "--objective", "nmca"], ["--objective", "nmca", "did you mean \"nmac\""]),
     (["--over", "encounter.angle_deg=30.0:90.0", "--budget", "0"], ["--budget"]),
     (["--over", "encounter.angle_deg=30.0:90.0", "--population", "1"], ["--population"]),
     (["--over", "encounter.angle_deg=30.0:90.0", "--set", "law.K_per_s=-1"], ["law.K_per_s", "set by --set"]),

@@ -108,6 +108,53 @@ def load_base(path, mode: str, sets: Sequence[str] = (), aircraft_path: Sequence
     )
 
 
+def _custom_volumes(base: PointBase) -> list[str]:
+    """The volumes the base file declares, and those its fixed ``--set custom_volumes.NAME...`` add."""
+    from harness.config.overrides import KeyPathError, parse_key_path
+
+    table = base.base_table.get("custom_volumes")
+    names = list(table) if isinstance(table, dict) else []
+    for text in base.fixed:
+        try:
+            tokens = parse_key_path(text.partition("=")[0].strip())
+        except KeyPathError:
+            continue  # the run's own check reports it
+        if tokens[0] == "custom_volumes" and len(tokens) > 1 and isinstance(tokens[1], str):
+            names.append(tokens[1])
+    return list(dict.fromkeys(names))
+
+
+def check_limit_state(name: str, base: PointBase, option: str) -> None:
+    """ConfigError naming ``option`` unless ``name`` is a limit state the runs of ``base`` can report."""
+    import difflib
+
+    known = ["margin", "intrusion", "nmac", "well_clear", *(v for v in EVENT_VOLUMES.values() if v not in EVENTS), *_custom_volumes(base)]
+    if name in known:
+        return
+    close = difflib.get_close_matches(name, known, n=1)
+    hint = f' (did you mean "{close[0]}"?)' if close else ""
+    raise ConfigError(base.base_text, [Problem(option, name, (
+        "margin (= intrusion: the collision radius), nmac, well_clear (= well_clear_suas) or a volume the scenario declares "
+        f"([custom_volumes.NAME], or --set custom_volumes.NAME...){hint}"))])
+
+
+def _listed_volumes(base: PointBase):
+    """The ``volumes`` list the runs fly with: the last ``--set volumes=[...]``, else the file's (None: the world's default)."""
+    import tomllib
+
+    listed = base.base_table.get("volumes")
+    for text in base.fixed:  # the last --set volumes=[...] wins, as it does in the run
+        key, _, value = text.partition("=")
+        if key.strip() == "volumes":
+            try:
+                listed = tomllib.loads(f"v = {value}")["v"]
+            except tomllib.TOMLDecodeError as exc:
+                raise ConfigError("--set", [Problem("volumes", value.strip(), f'a TOML list of volume names, e.g. ["nmac"] ({exc})')]) from None
+            if not isinstance(listed, list) or not all(isinstance(v, str) for v in listed):
+                raise ConfigError("--set", [Problem("volumes", value.strip(), 'a TOML list of volume names, e.g. ["nmac"]')])
+    return listed
+
+
 def with_volume(base: PointBase, limit_state: str) -> PointBase:
     """``base`` with the separation volume ``limit_state`` needs checked in every run: a unicycle run checks
     none unless asked (``volumes``), a 6-DOF run the standard ones; a file's own list is kept and extended."""
@@ -116,12 +163,7 @@ def with_volume(base: PointBase, limit_state: str) -> PointBase:
     volume = volume_of(limit_state)
     if volume is None:
         return base
-    listed = base.base_table.get("volumes")
-    for text in base.fixed:  # the last --set volumes=[...] wins, as it does in the run
-        if text.partition("=")[0].strip() == "volumes":
-            import tomllib
-
-            listed = tomllib.loads(f"v = {text.partition('=')[2]}")["v"]
+    listed = _listed_volumes(base)
     if isinstance(listed, list) and volume in listed:
         return base
     if listed is None and base.mode != "unicycle" and volume in EVENT_VOLUMES.values():

@@ -172,18 +172,24 @@ def draw_distribution(design: DistributionDesign, seed: int) -> tuple[tuple, ...
     return tuple(columns)
 
 
-def load_sweep(path, aircraft_path=()) -> Campaign:
-    """Read and validate a sweep file and every design point's scenario (aircraft found along
-    the base's folder, then ``aircraft_path``, ...); ConfigError on any problem."""
+def read_sweep_file(path) -> tuple[SweepFile, Path]:
+    """A sweep file, validated, and its base scenario file resolved; ConfigError naming the key otherwise."""
     path = Path(path)
-    source = str(path)
     problems: list[Problem] = []
     sweep = build(SweepFile, read_table(path, "sweep"), "", problems)
     if sweep is None:
-        raise ConfigError(source, problems)
+        raise ConfigError(str(path), problems)
     base = (path.parent / sweep.base).resolve()
     if not base.is_file():
-        raise ConfigError(source, [Problem("base", sweep.base, f"an existing scenario file, relative to this sweep file (looked for {base})")])
+        raise ConfigError(str(path), [Problem("base", sweep.base, f"an existing scenario file, relative to this sweep file (looked for {base})")])
+    return sweep, base
+
+
+def load_sweep(path, aircraft_path=()) -> Campaign:
+    """Read and validate a sweep file and every design point's scenario (aircraft found along
+    the base's folder, then ``aircraft_path``, ...); ConfigError on any problem."""
+    source = str(path)
+    sweep, base = read_sweep_file(path)
     if sweep.grid is not None:
         keys, columns, design = tuple(sweep.grid), tuple(sweep.grid.values()), "grid"
     elif sweep.random is not None:

@@ -74,7 +74,8 @@ def prepare_estimate(file, *, event="intrusion", method="monte_carlo", budget=No
 
 def cmd_estimate(args) -> int:
     from harness.campaigns.executors import executor_for
-    from harness.cli import EXIT_FAILED, EXIT_OK, _resumable
+    from harness.campaigns.resume import resumable
+    from harness.output.interrupts import EXIT_FAILED, EXIT_OK
     from harness.output.text import printable
     from harness.reliability.estimate import run_estimate
     from harness.reliability.limit_state import BudgetExhausted, RunFailed
@@ -98,7 +99,7 @@ def cmd_estimate(args) -> int:
         except (BudgetExhausted, RunFailed) as exc:
             return exc
 
-    flown, status = _resumable("estimate", out_dir, "*.json", fly)
+    flown, status = resumable("estimate", out_dir, "*.json", fly)
     if flown is None:
         return status
     if isinstance(flown, Exception):

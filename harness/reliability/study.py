@@ -9,18 +9,20 @@ samples. Everything is checked here, before any run is flown.
 """
 
 import dataclasses
-import difflib
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.campaigns.points import EVENT_VOLUMES, EVENTS, PointBase, limit_state_column, load_base, with_volume
-from harness.config.files import read_table
-from harness.config.schema import ABSENT, ConfigError, Problem, build
+from harness.campaigns.points import (
+    PointBase,
+    check_limit_state,
+    limit_state_column,
+    load_base,
+    with_volume,
+)
+from harness.campaigns.sweep import read_sweep_file
+from harness.config.schema import ABSENT, ConfigError, Problem
 from harness.config.sweepfile import SweepFile, is_range
-
-METHODS = ("monte_carlo", "importance", "subset")
-STANDARD_VOLUMES = tuple(EVENT_VOLUMES.values())
 
 
 @dataclass(frozen=True)
@@ -52,16 +54,6 @@ def _marginals(sweep: SweepFile, source: str) -> tuple[tuple[str, ...], tuple[tu
                                        "an estimate needs the distribution of the encounters", note=True)])
 
 
-def _event_problem(event: str, table: dict) -> Problem | None:
-    custom = table.get("custom_volumes")
-    known = ["intrusion", *EVENTS.keys() - {"intrusion"}, *STANDARD_VOLUMES, *(custom if isinstance(custom, dict) else ())]
-    if event in known or event == "margin":
-        return None
-    close = difflib.get_close_matches(event, known, n=1)
-    hint = f' (did you mean "{close[0]}"?)' if close else ""
-    return Problem("--event", event, f"intrusion, nmac, well_clear or a volume the base scenario declares ([custom_volumes.NAME]){hint}")
-
-
 def representative_points(keys, marginals) -> list[tuple]:
     """Points every run's scenario must load at: each marginal's median, and each key in turn at
     its 1e-9 and 1 - 1e-9 quantiles (the others at their medians): out-of-range tails show now."""
@@ -82,22 +74,15 @@ def load_study(path, event: str = "intrusion", mode: str | None = None, sets=(),
     """Read the file and check everything an estimate needs; ConfigError naming the key otherwise."""
     path = Path(path)
     source = str(path)
-    problems: list[Problem] = []
-    sweep = build(SweepFile, read_table(path, "sweep"), "", problems)
-    if sweep is None:
-        raise ConfigError(source, problems)
+    sweep, base_path = read_sweep_file(path)
     if sweep.seeds != 1:
         raise ConfigError(source, [Problem("seeds", sweep.seeds, "1 for an estimate: every run flies the file's seed, so the limit state is a function of the "
                                            "declared inputs alone (the sensor noise is then common to every sample); declare a varied input as a distribution instead")])
     keys, marginals = _marginals(sweep, source)
-    base_path = (path.parent / sweep.base).resolve()
-    if not base_path.is_file():
-        raise ConfigError(source, [Problem("base", sweep.base, f"an existing scenario file, relative to this sweep file (looked for {base_path})")])
     base = load_base(base_path, mode or sweep.mode, (*sweep.set, f"seed={sweep.seed}", *sets), aircraft_path)
     # commands name the base as reached from where the file was named, as a sweep's do
     base = dataclasses.replace(base, base_text=os.path.normpath(os.path.join(os.path.dirname(source), sweep.base)))
-    if (problem := _event_problem(event, base.base_table)) is not None:
-        raise ConfigError(source, [problem])
+    check_limit_state(event, base, "--event")
     base = with_volume(base, event)
     for point in representative_points(keys, marginals):
         base.check(point, "distribution")

@@ -43,7 +43,8 @@ def add_parser(sub, aircraft_path_arg) -> None:
 
 def falsify_command(args) -> int:
     from harness.campaigns.executors import executor_for
-    from harness.cli import EXIT_FAILED, EXIT_OK, _resumable  # the command line's interrupt guard, shared with sweep and compare
+    from harness.campaigns.resume import resumable
+    from harness.output.interrupts import EXIT_FAILED, EXIT_OK
     from harness.config.search import extra_dirs
     from harness.output.progress import campaign_progress
     from harness.output.text import printable
@@ -62,7 +63,7 @@ def falsify_command(args) -> int:
         outcome = run_falsification(f, executor, progress=campaign_progress(f"falsify {f.name}"))
         return outcome, (fly_worst(outcome) if outcome.best is not None else None)
 
-    done, status = _resumable("falsify", f.out_dir, "*.json", flown)
+    done, status = resumable("falsify", f.out_dir, "*.json", flown)
     if done is None:
         return status
     outcome, worst = done

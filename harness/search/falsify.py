@@ -20,7 +20,16 @@ import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.campaigns.points import EVENT_VOLUMES, PointBase, PointRunner, limit_state, limit_state_column, load_base, volume_of, with_volume
+from harness.campaigns.points import (
+    PointBase,
+    PointRunner,
+    check_limit_state,
+    limit_state,
+    limit_state_column,
+    load_base,
+    volume_of,
+    with_volume,
+)
 from harness.config.schema import ConfigError, Problem
 from harness.search.optimizer import METHODS, SearchResult, default_population, search
 from harness.search.space import Point, Space, parse_over
@@ -97,18 +106,6 @@ class Outcome:
         return [i for i, r in enumerate(self.rows) if r.get("status") == "error"]
 
 
-def check_objective(name: str, base_table: dict) -> None:
-    volumes = set(EVENT_VOLUMES.values()) | set(base_table.get("custom_volumes") or {})
-    if name in OBJECTIVES or name in volumes:
-        return
-    import difflib
-
-    known = list(OBJECTIVES) + sorted(volumes)
-    close = difflib.get_close_matches(name, known, n=1)
-    hint = f" (did you mean {close[0]}?)" if close else ""
-    raise ConfigError("harness falsify", [Problem("--objective", name, f"one of {', '.join(known)}, or a volume the file declares in [custom_volumes]{hint}")])
-
-
 def load_falsification(file, over, objective="margin", budget=200, method="cmaes", seed=0, population=None,
                        mode="unicycle", sets=(), aircraft_path=(), out="runs", name=None) -> Falsification:
     """Every input checked before anything flies: the options, the file, the box's centre and corners."""
@@ -127,7 +124,7 @@ def load_falsification(file, over, objective="margin", budget=200, method="cmaes
         raise ConfigError("harness falsify", problems)
     space = parse_over(list(over))
     plain = load_base(file, mode, sets, aircraft_path)  # ConfigError naming the file if it does not read
-    check_objective(objective, plain.base_table)
+    check_limit_state(objective, plain, "--objective")
     name = name or Path(file).stem
     if name in ("", ".", "..") or "/" in name or "\\" in name:
         raise ConfigError("harness falsify", [Problem("--name", name, "a folder name (no path separators)")])
