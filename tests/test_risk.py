@@ -1,4 +1,4 @@
-"""Risk ratios (harness/reliability/risk.py): hand-computed cases, the edge cases, and the
+"""Risk ratios (harness/campaigns/risk.py): hand-computed cases, the edge cases, and the
 intervals' coverage over seeded synthetic experiments with a known true ratio."""
 
 import math
@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import minimize
 from scipy.stats import norm
 
-from harness.reliability.risk import RiskRatio, _score_statistic, independent_risk_ratio, paired_risk_ratio
+from harness.campaigns.risk import RiskRatio, _score_statistic, independent_risk_ratio, paired_risk_ratio
 
 Z95 = norm.ppf(0.975)
 EXPERIMENTS = 2000

@@ -13,7 +13,7 @@ Definitions (docs/compare.md gives their sources):
 * route efficiency: a run's mean, over the agents that arrived, of route / flown path;
 * risk ratio ``P(event | law) / P(event | reference)`` on the encounters both completed, the
   event a run's margin below 0: to the collision radius (a loss of separation) and to each
-  separation volume the rows carry (:mod:`harness.reliability.risk`, docs/risk.md).
+  separation volume the rows carry (:mod:`harness.campaigns.risk`, docs/risk.md).
 """
 
 import math
@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from harness.campaigns.stats import outcome_counts
-from harness.reliability.risk import paired_risk_ratio
+from harness.campaigns.risk import paired_risk_ratio
 
 MARGIN_SUFFIX, ENTERED_SUFFIX = "_min_margin_m", "_pairs_entered"  # a separation volume's columns in a row
 

@@ -1,1 +1,1 @@
-"""Rare-event probabilities and risk ratios."""
+"""Rare-event probabilities: `harness estimate` (risk ratios are in harness.campaigns.risk)."""

@@ -65,7 +65,7 @@ def _stopped_by(s: Settings, o: methods.Outcome) -> str:
 
 
 def run_estimate(study: EstimateStudy, s: Settings, out_dir: Path, executor, progress=None) -> Flown:
-    from harness.reliability import risk
+    from harness.campaigns import risk
 
     runner = PointRunner(study.base, out_dir, executor)
     outcome, ls = _outcome(study, s, runner, s.seed, progress and (lambda n, b, stage: progress("law", n, b, stage)))

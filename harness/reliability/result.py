@@ -67,7 +67,7 @@ class Estimate:
     stopped_by: str  # "budget", "target CoV", "last level reached"
     note: str
     stages: tuple[StageFigures, ...]
-    risk_ratio: dict | None  # harness.reliability.risk.RiskRatio as a table, and the reference's estimate
+    risk_ratio: dict | None  # harness.campaigns.risk.RiskRatio as a table, and the reference's estimate
 
     def to_json(self) -> dict:
         def clean(v):
