@@ -107,8 +107,9 @@ def test_equal_weights_are_plain_sampling_scaled():
 def test_independent_ratio_is_log_normal_from_the_two_cov_by_hand():
     r = independent_risk_ratio(0.01, 0.3, 0.02, 0.4, runs=5000, event="nmac")
     assert r.method == "independent" and r.n == 5000 and r.event == "nmac" and r.ratio == 0.5
-    # sd of log ratio = hypot(0.3, 0.4) = 0.5
-    assert r.low == pytest.approx(0.5 * math.exp(-Z95 * 0.5), rel=1e-12) and r.high == pytest.approx(0.5 * math.exp(Z95 * 0.5), rel=1e-12)
+    # sd of the log ratio: sqrt(ln(1 + 0.3^2) + ln(1 + 0.4^2)) = sqrt(ln 1.09 + ln 1.16) = 0.4789...
+    sd = math.sqrt(math.log(1.09) + math.log(1.16))
+    assert r.low == pytest.approx(0.5 * math.exp(-Z95 * sd), rel=1e-12) and r.high == pytest.approx(0.5 * math.exp(Z95 * sd), rel=1e-12)
 
 
 # --- edge cases ---------------------------------------------------------------------------------------
@@ -120,8 +121,15 @@ def test_the_null_law_against_itself_is_exactly_1():
     plain = paired_risk_ratio(events, events)
     assert plain.ratio == 1.0 and plain.low < 1.0 < plain.high
     weighted = paired_risk_ratio(events, events, weights=rng.uniform(0.5, 2.0, 300))
-    # the delta method's paired variance is exactly 0 for identical weighted events
-    assert (weighted.ratio, weighted.low, weighted.high) == (1.0, 1.0, 1.0) and "collapses" in weighted.note
+    # identical weighted events: exactly 1, and the score interval of their effective number (never the point 1)
+    w = rng.uniform(0.5, 2.0, 300)
+    weighted = paired_risk_ratio(events, events, weights=w)
+    k = w[events].sum() ** 2 / (w[events] ** 2).sum()
+    assert weighted.ratio == 1.0 and weighted.low == pytest.approx(k / (k + Z95**2), rel=1e-12)
+    assert weighted.high == pytest.approx(1 + Z95**2 / k, rel=1e-12) and "effective number" in weighted.note
+    # with equal weights the effective number is the count: the unweighted score interval's limits
+    equal = paired_risk_ratio(events, events, weights=np.where(events, 1.0, 1.0) * 1.5)
+    assert (equal.low, equal.high) == (plain.low, plain.high)
 
 
 def test_no_reference_event_is_undefined_and_says_why():

@@ -157,7 +157,15 @@ def _paired_weighted(law: np.ndarray, reference: np.ndarray, w: np.ndarray, conf
     z = _z(confidence)
     note = f"delta method on the log ratio, paired (ratio-estimator) variance over the encounters, at {confidence:.0%} ({counts})"
     if sd_log == 0.0:
-        note += "; the two laws had the same weighted events: the interval collapses to the ratio"
+        # The same events on every sample: the paired variance is 0, but that certainty is about these
+        # samples only. Keep what their number of events cannot exclude, as the score interval does for
+        # k shared events ([k / (k + z^2), 1 + z^2 / k]), with k the events' Kish effective number.
+        events_w = law_w[law]
+        k = float(events_w.sum()) ** 2 / float(np.sum(events_w**2))
+        note = (f"the two laws had the same events on every weighted sample: the ratio is exactly 1 and the interval is "
+                f"[k / (k + z^2), 1 + z^2 / k], the score interval of k = {k:.3g} shared events (Kish's effective number "
+                f"of the weighted events), at {confidence:.0%} ({counts})")
+        return RiskRatio(event, ratio, k / (k + z * z), 1.0 + z * z / k, confidence, p_law, p_reference, PAIRED, n, note)
     return RiskRatio(event, ratio, ratio * math.exp(-z * sd_log), ratio * math.exp(z * sd_log),
                      confidence, p_law, p_reference, PAIRED, n, note)
 
@@ -190,8 +198,9 @@ def paired_risk_ratio(law_event, reference_event, weights=None, confidence=0.95,
 def independent_risk_ratio(p_law, cov_law, p_reference, cov_reference, confidence=0.95, event="intrusion", runs=0) -> RiskRatio:
     """The risk ratio of two independent probability estimates, from their coefficients of variation.
 
-    Delta method on the log scale: var(log ratio) = cov_law^2 + cov_reference^2 (the CoV of
-    an estimate is the standard deviation of its log, to first order), a log-normal interval.
+    Log-normal: each estimate's log is taken as normal with variance ln(1 + CoV^2) (the
+    convention of a single estimate's interval; CoV^2 to first order), so var(log ratio) is
+    their sum, and the interval is ratio * exp(+- z sd).
     ``runs``: the runs of both estimates, for the record."""
     for name, value in (("p_law", p_law), ("p_reference", p_reference)):
         if not 0.0 <= value <= 1.0:
@@ -208,6 +217,7 @@ def independent_risk_ratio(p_law, cov_law, p_reference, cov_reference, confidenc
         return RiskRatio(event, 0.0, 0.0, None, confidence, p_law, p_reference, INDEPENDENT, runs,
                          f"the law's estimate of P({event}) is 0: the ratio is 0; a zero estimate's CoV gives no upper limit (high undefined)")
     ratio = p_law / p_reference
-    sd_log = math.hypot(cov_law, cov_reference)
+    # each estimate's log taken as normal with variance ln(1 + CoV^2), as a single estimate's interval is
+    sd_log = math.sqrt(math.log1p(cov_law**2) + math.log1p(cov_reference**2))
     return RiskRatio(event, ratio, ratio * math.exp(-z * sd_log), ratio * math.exp(z * sd_log),
                      confidence, p_law, p_reference, INDEPENDENT, runs, method)
