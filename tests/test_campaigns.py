@@ -451,3 +451,23 @@ def test_baseline_check_refuses_a_typo_before_flying():
     assert code == 2 and 'law.Raa (set by --set): unknown key (did you mean "Ra_m"?)' in err
     assert time.monotonic() - started < 10.0  # validated, not flown
 
+
+
+def test_a_sweep_tabulates_the_separation_volumes_its_runs_check(tmp_path):
+    # head on at the paper's speeds, volumes scaled to the Aerosonde (NMAC 3.05 radii, well clear 12.2):
+    # the law keeps clear of NMAC and cannot of well clear, which is wider than its avoidance range
+    sweep = tmp_path / "vol.toml"
+    sweep.write_text(f'name = "vol"\nbase = "{ROOT / "scenarios" / "encounters" / "head_on.toml"}"\nseeds = 2\n'
+                     'set = [\'volumes=["nmac", "well_clear_suas"]\']\n[grid]\n"encounter.miss_m" = [0.0, 3.0]\n')
+    assert cli("sweep", sweep, "--workers", 1, "--out", tmp_path)[0] == 0
+    results = list(csv.DictReader(open(tmp_path / "vol" / "results.csv")))
+    header = list(results[0])
+    assert header.index("well_clear_suas_pairs_entered") < header.index("error")
+    points = list(csv.DictReader(open(tmp_path / "vol" / "aggregate.csv")))
+    for p in points:
+        rows = [r for r in results if r["point"] == p["point"]]
+        for v in ("nmac", "well_clear_suas"):
+            entered = sum(int(r[f"{v}_pairs_entered"]) > 0 for r in rows)
+            assert int(p[f"{v}_runs_entered"]) == entered
+            assert float(p[f"{v}_margin_min_m"]) == min(float(r[f"{v}_min_margin_m"]) for r in rows)
+        assert p["nmac_runs_entered"] == "0" and p["well_clear_suas_runs_entered"] == "2"

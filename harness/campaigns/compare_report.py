@@ -13,7 +13,7 @@ import numpy as np
 from harness.campaigns.compare import REFERENCE_LAW, Comparison
 from harness.campaigns.compare_stats import law_table
 from harness.campaigns.report import _csv, _numeric, _unit, print_ending
-from harness.campaigns.stats import CONFIDENCE
+from harness.campaigns.stats import CONFIDENCE, volume_columns
 from harness.output.files import save_figure, write_text_atomic
 from harness.output.tables import cell, markdown_table, text_table
 from harness.output.text import printable
@@ -29,6 +29,7 @@ RESULT_COLUMNS = (
 def write_tables(comparison: Comparison, rows, laws, out_dir: Path):
     head = ["law", "encounter", "scenario", "point", "replicate", "seed", *comparison.keys]
     present = [c for c in RESULT_COLUMNS if any(c in r for r in rows) or c in ("status", "error", "command")]
+    present[present.index("error"):present.index("error")] = volume_columns(rows)  # after the figures, before the error and command
     write_text_atomic(out_dir / "results.csv", _csv(rows, head + present))
     write_text_atomic(out_dir / "laws.csv", _csv(laws, list(laws[0])))
 

@@ -20,10 +20,9 @@ import math
 
 import numpy as np
 
-from harness.campaigns.stats import outcome_counts
+from harness.campaigns.stats import MARGIN_SUFFIX, outcome_counts, volume_names
 from harness.campaigns.risk import paired_risk_ratio
 
-MARGIN_SUFFIX, ENTERED_SUFFIX = "_min_margin_m", "_pairs_entered"  # a separation volume's columns in a row
 
 
 def _numbers(values) -> np.ndarray:
@@ -57,17 +56,6 @@ def against_reference(law_rows: list[dict], reference_rows: list[dict]) -> dict:
         "ipr": 1.0 - los / los_ref if los_ref else float("nan"),
         "dep": conflicts / conflicts_ref - 1.0 if conflicts_ref else float("nan"),
     }
-
-
-def volume_names(rows: list[dict]) -> list[str]:
-    """The separation volumes the rows carry (``NAME_min_margin_m`` with its ``NAME_pairs_entered``), first seen first."""
-    names = {}
-    for r in rows:
-        for column in r:
-            name = column[: -len(MARGIN_SUFFIX)]
-            if column.endswith(MARGIN_SUFFIX) and name and f"{name}{ENTERED_SUFFIX}" in r:
-                names[name] = None
-    return list(names)
 
 
 def _margin(row: dict, column: str) -> float | None:

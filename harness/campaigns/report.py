@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.campaigns import linear
-from harness.campaigns.stats import CONFIDENCE, aggregate, flown_column
+from harness.campaigns.stats import CONFIDENCE, aggregate, flown_column, volume_columns
 from harness.campaigns.sweep import Campaign, value_text
 from harness.output.files import save_figure, write_text_atomic
 from harness.output.tables import cell, markdown_table, text_table
@@ -24,6 +24,13 @@ RESULT_COLUMNS = (
     "route_efficiency", "max_turn_rate_rad_s", "max_turn_command_reversals", "max_bank_limited_fraction", "max_bank_rad",
     "bank_over_limit_s", "max_altitude_deviation_m", "expect_passed", "error", "command",
 )
+
+
+def _with_volumes(rows) -> list[str]:
+    """The result columns with each separation volume's two after the figures, before the error and command."""
+    columns = list(RESULT_COLUMNS)
+    at = columns.index("error")
+    return columns[:at] + volume_columns(rows) + columns[at:]
 
 
 def _csv(rows, columns) -> str:
@@ -50,7 +57,7 @@ def _unit(key: str) -> str:
 def write_tables(campaign: Campaign, rows, points, out_dir: Path):
     keys = list(campaign.keys)
     flown = [flown_column(k) for k in flown_keys(campaign, rows)]
-    write_text_atomic(out_dir / "results.csv", _csv(rows, ["index", "point", "replicate", "seed", *keys, *flown, *RESULT_COLUMNS, *linear.result_columns(rows)]))
+    write_text_atomic(out_dir / "results.csv", _csv(rows, ["index", "point", "replicate", "seed", *keys, *flown, *_with_volumes(rows), *linear.result_columns(rows)]))
     # the columns are what campaign_stats.aggregate gives, in its order
     write_text_atomic(out_dir / "aggregate.csv", _csv(points, list(points[0]) if points else ["point", *keys]))
 

@@ -6,6 +6,7 @@ import numpy as np
 from scipy.stats import beta
 
 CONFIDENCE = 0.95
+MARGIN_SUFFIX, ENTERED_SUFFIX = "_min_margin_m", "_pairs_entered"  # a separation volume's columns in a row
 
 
 def upper_bound(k: int, n: int, confidence: float = CONFIDENCE) -> float:
@@ -29,6 +30,37 @@ def flown_column(key: str) -> str:
     return f"{key} (flown)"
 
 
+def volume_names(rows: list[dict]) -> list[str]:
+    """The separation volumes the rows carry (``NAME_min_margin_m`` with its ``NAME_pairs_entered``), first seen first."""
+    names = {}
+    for r in rows:
+        for column in r:
+            name = column[: -len(MARGIN_SUFFIX)]
+            if column.endswith(MARGIN_SUFFIX) and name and f"{name}{ENTERED_SUFFIX}" in r:
+                names[name] = None
+    return list(names)
+
+
+def volume_columns(rows: list[dict]) -> list[str]:
+    """Every volume's two row columns, for a results table."""
+    return [c for v in volume_names(rows) for c in (f"{v}{MARGIN_SUFFIX}", f"{v}{ENTERED_SUFFIX}")]
+
+
+def volume_counts(done: list[dict], volumes: list[str]) -> dict:
+    """Per volume, of the completed runs: those in which a pair entered it, the rate's 95 % bound, the lowest margin.
+    A run whose margin is None had no pair come within the volume's reach (a large fleet's monitor): not entered."""
+    out = {}
+    for v in volumes:
+        entered = sum((r.get(f"{v}{ENTERED_SUFFIX}") or 0) > 0 for r in done)
+        margins = _numbers(r.get(f"{v}{MARGIN_SUFFIX}") for r in done)
+        out |= {
+            f"{v}_runs_entered": entered,
+            f"{v}_entry_rate_upper_95": upper_bound(entered, len(done)),
+            f"{v}_margin_min_m": float(margins.min()) if len(margins) else float("nan"),
+        }
+    return out
+
+
 def outcome_counts(group: list[dict]) -> dict:
     """Of a group of runs: how many, how they ended, those with an intrusion and the rate's 95 % bound."""
     done = [r for r in group if r["status"] == "completed"]
@@ -47,6 +79,7 @@ def outcome_counts(group: list[dict]) -> dict:
 
 def aggregate(rows: list[dict], keys: tuple[str, ...]) -> list[dict]:
     """One entry per design point, in point order."""
+    volumes = volume_names(rows)
     by_point: dict[int, list[dict]] = {}
     for r in rows:
         by_point.setdefault(r["point"], []).append(r)
@@ -69,5 +102,6 @@ def aggregate(rows: list[dict], keys: tuple[str, ...]) -> list[dict]:
             "blocked_max_s": float(max(r["max_blocked_s"] for r in done)) if n else float("nan"),
             "route_efficiency_mean": float(efficiency.mean()) if len(efficiency) else float("nan"),
         }
+        entry |= volume_counts(done, volumes)
         out.append(entry)
     return out
