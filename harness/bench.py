@@ -588,7 +588,18 @@ FALSIFY_CASES = {
          "agents[2].heading_deg=-45.0:45.0", "law.Ra_m=1.0:8.0"),
     ),
 }
-FALSIFY_WITHIN = 0.05  # "within 5 % of the best known": margin <= best + 0.05 |best|
+# "Within 5 %" of the best known: margin <= best + 0.05 (m_ref - best), 5 % of the way from the best known
+# to m_ref, the median margin of all the random evaluations of the case (a typical point of the box).
+# The margin's zero is the requirement's boundary, not a natural origin, so a target relative to |best|
+# is ill-conditioned (0.005 m at best +0.097, 0.1 m at best -2.0); the objective's spread over the box
+# is the scale. The median over every random evaluation (not over each seed's lowest) estimates a
+# property of the box alone: neither method's performance nor the budget moves it.
+FALSIFY_WITHIN = 0.05
+
+
+def falsify_target(best: float, reference: float) -> float:
+    """The margin "within 5 %" of ``best``: 5 % of the way from it to ``reference`` (the box's median margin)."""
+    return best + FALSIFY_WITHIN * (reference - best)
 
 
 def runs_to(values, target: float) -> float:
@@ -627,7 +638,8 @@ def _ratio_text(what: str, runs: dict, budget: int) -> tuple[float, str]:
 def bench_falsify(runs: int = 300, repeats: int = 5, workers: int = 1, cases=None, out=print):
     """CMA-ES against seeded random sampling at equal budget, ``repeats`` seeds each, on shipped cases:
     the lowest margin each finds, and the runs each needs to come within 5 % of the best known (the
-    lowest margin any run of this benchmark found, on that case) and to a violation, as expected
+    lowest margin any run of this benchmark found, on that case; 5 % of the way from it to the median
+    margin of the random evaluations: :func:`falsify_target`) and to a violation, as expected
     running times (BBOB's ERT: the runs spent over all seeds, unsuccessful seeds counting their whole
     budget, over the seeds that succeeded); CPU time (this process and its finished workers) beside wall time."""
     from harness.campaigns.executors import LocalExecutor
@@ -635,8 +647,9 @@ def bench_falsify(runs: int = 300, repeats: int = 5, workers: int = 1, cases=Non
 
     cases = {k: v for k, v in FALSIFY_CASES.items() if cases is None or k in cases}
     out(f"falsify benchmark: CMA-ES against random sampling, budget {runs} runs, seeds 0-{repeats - 1}, unicycle, "
-        f"{workers} worker(s); 'within 5 %': margin <= best + {FALSIFY_WITHIN:g} |best|, best = the lowest margin any run of "
-        "the benchmark found on the case; ERT: runs spent over all seeds / seeds that reached it")
+        f"{workers} worker(s); 'within 5 %': margin <= best + {FALSIFY_WITHIN:g} (m_ref - best), best = the lowest margin any run of "
+        "the benchmark found on the case, m_ref = the median margin of all its random evaluations; "
+        "ERT: runs spent over all seeds / seeds that reached it")
     ratios = {}
     for case, (path, sets, over) in cases.items():
         if not path.is_file():
@@ -653,11 +666,16 @@ def bench_falsify(runs: int = 300, repeats: int = 5, workers: int = 1, cases=Non
                     cpu = clock.cpu_s + _children_cpu_s() - children
                     values = [e.objective if not math.isnan(e.objective) else math.inf for e in outcome.result.evaluations]
                     found.setdefault(method, []).append((values, cpu, clock.wall_s))
+                    unit = outcome.unit  # the runs' length unit: paper units for these unicycle cases
         best = min(min(v) for rows in found.values() for v, _, _ in rows)
-        target = best + FALSIFY_WITHIN * abs(best)
+        reference = float(np.median([x for v, _, _ in found["random"] for x in v if math.isfinite(x)]))
+        target = falsify_target(best, reference)
         out(f"\n  {case} ({path.name}{', ' + ', '.join(sets) if sets else ''}; over {', '.join(over)}): "
-            f"best known {best:+.4f} m, target <= {target:+.4f} m")
-        headers = ["method", "best margin: median (range), m", "ERT to within 5 %", "ERT to a violation", "CPU s", "wall s"]
+            f"best known {unit.text(best, '+.4f')}; m_ref, the median of the random evaluations, {unit.text(reference, '+.4f')}; "
+            f"target <= {unit.text(target, '+.4f')}, best + {unit.text(target - best, '.4f')}")
+        if unit.note():
+            out(f"    ({unit.note()})")
+        headers = ["method", f"best margin: median (range), {unit.name}", "ERT to within 5 %", "ERT to a violation", "CPU s", "wall s"]
         table, to_target, to_violation = [], {}, {}
         for method, rows in found.items():
             bests = [min(v) for v, _, _ in rows]
@@ -672,7 +690,7 @@ def bench_falsify(runs: int = 300, repeats: int = 5, workers: int = 1, cases=Non
         for line in text_table(headers, table):
             out("    " + line)
         medians = {m: float(np.median([min(v) for v, _, _ in rows])) for m, rows in found.items()}
-        out(f"    median lowest margin: CMA-ES {medians['cmaes'] - medians['random']:+.3f} m against random sampling at {runs} runs")
+        out(f"    median lowest margin: CMA-ES {unit.text(medians['cmaes'] - medians['random'])} against random sampling at {runs} runs")
         ratios[case], text = _ratio_text("runs to within 5 %", to_target, runs)
         out(f"    {text}")
         if all(math.isfinite(r) for r in to_violation["cmaes"]):

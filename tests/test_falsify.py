@@ -16,7 +16,7 @@ from conftest import CROSSING, FAST, REGRESSION, ROOT, cli, harness_popen, verif
 from harness.campaigns.executors import LocalExecutor, run_one
 from harness.config.schema import ConfigError
 from harness.search.falsify import load_falsification, run_falsification
-from harness.search.optimizer import search
+from harness.search.optimizer import _told, search
 from harness.search.report import history_csv
 from harness.search.scenario_file import render_toml
 from harness.search.space import parse_over
@@ -104,6 +104,28 @@ def test_a_point_without_a_value_is_never_the_best_and_the_search_goes_on():
     assert not math.isnan(res.best.objective) and res.best.objective < -0.5
 
 
+def test_no_pair_within_reach_is_ranked_after_every_margin_and_before_no_value():
+    # what CMA-ES is told: finite values as they are, +inf above them, NaN above +inf (as before where there is no +inf)
+    assert _told([0.5, math.inf, math.nan, -1.0]) == [0.5, 1.5, 2.5, -1.0]
+    assert _told([0.5, math.nan, -1.0]) == [0.5, 1.5, -1.0]
+    assert _told([math.inf, math.nan]) == [1.0, 2.0]
+    space = parse_over(BOX)
+
+    def far(points):  # +inf (no pair came near) over most of the box, NaN in a band, the planted well inside the finite part
+        out = []
+        for p, v in zip(points, planted(points)):
+            x = _fractions(p)[0]
+            out.append(math.nan if 0.3 < x < 0.4 else v if x > 0.6 else math.inf)
+        return out
+
+    res = search(far, space, 300, "cmaes", 0)
+    values = [e.objective for e in res.evaluations]
+    assert math.inf in values and any(math.isnan(v) for v in values)
+    assert math.isfinite(res.best.objective) and res.best.objective < -0.5  # found the well past the +inf plateau
+    everywhere = search(lambda points: [math.inf] * len(points), space, 12, "cmaes", 0)
+    assert everywhere.best.objective == math.inf and everywhere.best.index == 0  # a value: the best of a flat +inf search
+
+
 @pytest.mark.parametrize("over, expected", [
     (["angle"], "KEY=LOW:HIGH"),
     (["law.K_per_s=1:x"], "two finite numbers"),
@@ -125,6 +147,17 @@ def test_scenario_tables_are_written_back_as_toml_that_reads_the_same():
     for path in files:
         table = tomllib.loads(path.read_text())
         assert tomllib.loads(render_toml(table, ["a header", "with a command: harness run 'x y'"])) == table, path
+    # what the shipped files do not hold: strings TOML wants escaped or JSON's ASCII form would break (a character beyond
+    # the Basic Multilingual Plane, DEL, quotes, a backslash, a tab), inline tables in arrays, floats at their extremes
+    odd = {
+        "name": "q\"b\\s\tt\x7fdel \U0001F6E9 \u00e9", "weird key.x": [1, 2.5, {"in line": "\x7f", "n": [True, -0.0]}],
+        "t": {"f": 5e-324, "g": 1.7976931348623157e308, "h": 0.1 + 0.2, "i": math.inf, "j": -math.inf},
+        "agents": [{"id": "a\U0001F6E9"}, {"id": "b", "waypoints_m": [[1.0, 2.0]]}],
+    }
+    text = render_toml(odd)
+    assert tomllib.loads(text) == odd
+    back = tomllib.loads(render_toml({"x": math.nan}))["x"]
+    assert math.isnan(back)
 
 
 # --- the search, flown ------------------------------------------------------------------
@@ -218,29 +251,98 @@ def test_resumed_and_two_worker_searches_give_the_same_history(tmp_path):
 @pytest.mark.parametrize("args, names", [
     (["--over", "encounter.angle_deg"], ["--over", "KEY=LOW:HIGH"]),
     (["--over", "encounter.angle_deg=90.0:30.0"], ["--over encounter.angle_deg", "LOW < HIGH"]),
-    (["--over", "encounter.angel_deg=30.0:90.0"], ["--over", "angel_deg"]),  # not a key of the file: caught loading the box
-    (["--over", "encounter.angle_deg=0.0:90.0"], ["--over", "encounter.angle_deg=0", "do not touch"]),  # a corner that does not load
+    # not a key of the file: caught loading the box, named with its --over
+    (["--over", "encounter.nope=1:2"], ["--over encounter.nope=1:2: unknown key", "angle_deg"]),
+    # a range the setting refuses: the --over, its range (real: the setting is) and the corner
+    (["--over", "encounter.angle_deg=20:200"], ["--over encounter.angle_deg=20.0:200.0: at the corner encounter.angle_deg=200.0 (HIGH): got 200.0"]),
+    (["--over", "encounter.angle_deg=0.0:90.0", "--over", "encounter.miss_m=0.5:1.0"],  # a corner whose starts touch
+     ["--over encounter.angle_deg=0.0:90.0: at the corner encounter.angle_deg=0.0 (LOW), encounter.miss_m=0.5 (LOW)", "do not touch"]),
+    (["--over", "seed=1.5:4"], ["--over seed=1.5:4.0: seed is an integer setting: integer bounds"]),
     (["--over", "encounter.angle_deg=30.0:90.0", "--objective", "nmca"], ["--objective", "nmca", "did you mean \"nmac\""]),
     (["--over", "encounter.angle_deg=30.0:90.0", "--budget", "0"], ["--budget"]),
     (["--over", "encounter.angle_deg=30.0:90.0", "--population", "1"], ["--population"]),
-    (["--over", "encounter.angle_deg=30.0:90.0", "--set", "law.K_per_s=-1"], ["law.K_per_s", "set by --set"]),
+    (["--over", "encounter.angle_deg=30.0:90.0", "--set", "law.K_per_s=-1"], ["law.K_per_s (set by --set): got -1"]),
 ])
 def test_bad_input_is_exit_2_and_writes_nothing(tmp_path, args, names):
     code, stdout, stderr = cli("falsify", CROSSING, *args, "--out", tmp_path / "out", "--workers", 1)
     assert code == 2 and "Traceback" not in stderr, stderr
     for name in names:
         assert name in stderr, (name, stderr)
+    if "--over" in " ".join(names) and "--set" not in args:
+        assert "set by --set" not in stderr  # a key of the box is the --over's, not a --set's
     assert not (tmp_path / "out").exists()
 
 
-def test_no_violation_is_said_not_to_be_evidence_of_safety(tmp_path):
+def test_a_large_fleet_with_no_pair_near_is_no_pair_within_reach_not_an_error(tmp_path):
+    # 65 agents (over the dense monitor's 64) spread over a 2-5 km arena for 2 s: no pair comes within the NMAC
+    # cylinder's reach, so every completed run's nmac_min_margin_m is empty (None)
+    airspace = ROOT / "scenarios" / "encounters" / "random_airspace.toml"
+    code, stdout, stderr = cli("falsify", airspace, "--over", "encounter.arena_m=2000.0:5000.0", "--objective", "nmac",
+                               "--set", "encounter.n_agents=65", "--set", "simulation.duration_s=2.0", "--set", FAST[0],
+                               "--budget", 4, "--population", 4, "--workers", 1, "--out", tmp_path)
+    assert code == 0, stderr
+    assert "no run observed a pair within reach of the nmac volume" in stdout and "in error" not in stdout
+    folder = tmp_path / "falsify" / "random_airspace"
+    with open(folder / "history.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["status"], r["objective"]) for r in rows] == [("completed", "inf")] * 4
+    doc = json.loads((folder / "falsify.json").read_text())
+    assert doc["errors"] == 0 and doc["no_pair_within_reach"] == [1, 2, 3, 4] and doc["violation_found"] is False
+    assert doc["best"]["objective"] is None and doc["best"]["status"] == "completed"
+    assert "## Runs with no pair within reach" in (folder / "report.md").read_text()
+
+
+def test_no_violation_is_said_not_to_be_evidence_of_safety_and_kept_as_a_guard(tmp_path):
     # the crossing without a turn-rate limit over wide angles keeps its margin: the paper's guarantee
-    code, stdout, stderr = cli("falsify", CROSSING, "--over", "encounter.angle_deg=60.0:180.0", "--set", FAST[0],
-                               "--budget", 6, "--population", 6, "--workers", 1, "--out", tmp_path)
+    code, stdout, stderr = cli("falsify", CROSSING, "--over", "encounter.angle_deg=60:180", "--set", FAST[0],
+                               "--budget", 6, "--population", 6, "--workers", 1, "--out", tmp_path, "--keep", tmp_path / "keep")
     assert code == 0, stderr
     assert "no violation found in 6 runs (lowest margin +" in stdout and "not evidence of safety outside the points flown" in stdout
     doc = json.loads((tmp_path / "falsify" / "crossing" / "falsify.json").read_text())
     assert doc["violation_found"] is False and doc["best"]["objective"] > 0
+    # the crossing is in paper units (collision radius 1): its margins are printed so, with metres at the Aerosonde's L = 50 m
+    lowest = doc["best"]["objective"]
+    assert f"lowest margin {lowest:+.3f} paper units (x L = 50 m: " in stdout and "L = 50 m, the collision radius of aerosonde" in stdout
+    assert doc["unit"]["name"] == "paper units" and doc["unit"]["length_scale_m"] == 50.0
+    assert doc["best"]["objective_m"] == lowest * 50.0
+    assert f"{lowest:+.6g} paper units (x L = 50 m:" in (tmp_path / "falsify" / "crossing" / "report.md").read_text()
+    assert doc["settings"]["over"][0]["integer"] is False  # written 60:180, a real setting: searched over the reals
+    # --keep still keeps the closest case, saying no violation was found; its [expect] is the requirement, which it meets
+    kept = tmp_path / "keep" / "crossing.toml"
+    text = kept.read_text()
+    assert f"kept {kept}: no violation was found" in stdout
+    assert text.startswith(f"# Regression case: no violation was found; this is the closest the search came (margin: lowest margin {lowest:+.6g} paper units")
+    assert "broke" not in text and "still violates" not in text
+    assert tomllib.loads(text)["expect"] == {"modes": ["unicycle"], "max_intrusions": 0}
+    row = run_one(str(kept), "unicycle", ())
+    assert row["expect_passed"] is True and row["min_margin_m"] == lowest
+
+
+def test_margins_are_in_the_runs_length_unit():
+    from harness.campaigns.points import load_base
+    from harness.search.units import length_unit
+
+    paper = length_unit(load_base(CROSSING, "unicycle").prepare(()))
+    assert (paper.name, paper.length_scale_m) == ("paper units", 50.0) and paper.axis() == "paper units (L = 50 m)"
+    assert paper.text(7.617) == "+7.617 paper units (x L = 50 m: +381 m)"
+    for mode, sets in (("unicycle", ('sixdof.units="physical"',)), ("6dof", ())):  # a physical scenario, and aircraft: metres
+        unit = length_unit(load_base(CROSSING, mode, sets).prepare(()))
+        assert unit.name == "m" and unit.text(0.52) == "+0.520 m" and unit.axis() == "m" and unit.note() is None
+
+
+def test_a_key_is_real_or_integer_as_its_setting_is(tmp_path):
+    f = load_falsification(CROSSING, ["encounter.angle_deg=30:90", "seed=1:9", "encounter.miss_m=0:2"], budget=6)
+    assert [(d.key, d.integer, d.low) for d in f.space.dims] == [("encounter.angle_deg", False, 30.0), ("seed", True, 1), ("encounter.miss_m", False, 0.0)]
+    assert isinstance(f.space.dims[0].low, float) and isinstance(f.space.dims[1].low, int) and f.notes == ()
+    airspace = ROOT / "scenarios" / "encounters" / "random_airspace.toml"
+    f = load_falsification(airspace, ["encounter.n_agents=3.0:6.0"], budget=6)  # an integer setting written as reals
+    assert (f.space.dims[0].integer, f.space.dims[0].low, f.space.dims[0].high) == (True, 3, 6)
+    # a base whose own angle (0: the starts touch) does not load: seed's type cannot be read off it alone, so its
+    # bounds as written decide, and a note says so
+    base = tmp_path / "touching.toml"
+    base.write_text(CROSSING.read_text().replace("angle_deg = 90.0", "angle_deg = 0.0"))
+    f = load_falsification(base, ["encounter.angle_deg=30.0:90.0", "seed=1:5"], budget=6)
+    assert f.space.dims[1].integer and len(f.notes) == 1 and "--over seed=1:5" in f.notes[0] and "integers 1 to 5" in f.notes[0]
 
 
 def test_an_interrupted_search_resumes_flying_only_the_rest(tmp_path):
@@ -266,14 +368,25 @@ def test_an_interrupted_search_resumes_flying_only_the_rest(tmp_path):
     assert history == (tmp_path / "fresh" / "falsify" / "crossing" / "history.csv").read_text()
 
 
+def test_the_benchmarks_target_is_relative_to_the_spread_of_the_margin():
+    from harness.bench import falsify_target
+
+    # 5 % of the way from the best known to the box's median: the same 0.25 below a typical point of +3.0 whether
+    # the best is near the requirement's boundary or past it, where 0.05 |best| gave 0.005 and 0.1
+    assert falsify_target(-2.0, 3.0) == pytest.approx(-1.75, abs=1e-12)  # tolerance: rounding of 0.05 * 5.0 only
+    assert falsify_target(0.1, 3.0) == pytest.approx(0.245, abs=1e-12)
+    assert falsify_target(0.0, 3.0) > 0.0  # a best on the boundary still has a target above it
+
+
 def test_bench_falsify_prints_both_methods_and_their_ratio():
     from harness.bench import bench_falsify
 
     lines = []
     ratios = bench_falsify(runs=12, repeats=1, cases=("turn_limited_seed6",), out=lines.append)
     text = "\n".join(lines)
-    for column in ("best margin: median (range), m", "ERT to within 5 %", "ERT to a violation", "CPU s", "wall s"):
+    for column in ("best margin: median (range), paper units", "ERT to within 5 %", "ERT to a violation", "CPU s", "wall s"):
         assert column in text
-    assert "\n    cmaes " in text and "\n    random " in text and "best known" in text
+    assert "\n    cmaes " in text and "\n    random " in text and "best known" in text and "m_ref, the median of the random evaluations" in text
+    assert "(x L = 50 m: " in text  # the target in metres beside it
     # the ratio's line: a ratio, a bound, or (at this tiny budget) that CMA-ES did not reach the target
     assert "turn_limited_seed6" in ratios and any(line.strip().startswith("runs to within 5 %") for line in lines)

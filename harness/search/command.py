@@ -1,6 +1,7 @@
 """``harness falsify FILE --over KEY=LOW:HIGH ...``: the arguments and the command."""
 
 import os
+import sys
 from pathlib import Path
 
 from harness.config.schema import ConfigError, Problem
@@ -19,7 +20,8 @@ def add_parser(sub, aircraft_path_arg) -> None:
     p.add_argument("file", metavar="FILE", help="scenario file (.toml): an [encounter] file or one with [[agents]]")
     p.add_argument(
         "--over", action="append", default=[], metavar="KEY=LOW:HIGH",
-        help="a scenario key and its range, e.g. encounter.angle_deg=20:160 (both integers: an integer key, e.g. seed=1:50); repeatable",
+        help="a scenario key and its range, e.g. encounter.angle_deg=20.0:160.0; searched over the reals, or the integers "
+        "for an integer setting (seed=1:50, encounter.n_agents=3:8); repeatable",
     )
     p.add_argument(
         "--objective", default="margin", metavar="NAME",
@@ -48,7 +50,7 @@ def falsify_command(args) -> int:
     from harness.config.search import extra_dirs
     from harness.output.progress import campaign_progress
     from harness.output.text import printable
-    from harness.search.falsify import fly_worst, keep_worst, load_falsification, run_falsification
+    from harness.search.falsify import fly_worst, keep_worst, kept_text, load_falsification, run_falsification
     from harness.search.report import outcome_text, write_outputs
 
     f = load_falsification(
@@ -58,6 +60,8 @@ def falsify_command(args) -> int:
     if args.keep is not None and Path(args.keep).exists() and not Path(args.keep).is_dir():
         raise ConfigError("harness falsify", [Problem("--keep", args.keep, "a folder (it is a file)")])
     executor = executor_for(args.workers, args.scheduler)
+    for note in f.notes:
+        print(printable(note), file=sys.stderr)
 
     def flown():
         outcome = run_falsification(f, executor, progress=campaign_progress(f"falsify {f.name}"))
@@ -68,8 +72,13 @@ def falsify_command(args) -> int:
         return status
     outcome, worst = done
     written = write_outputs(outcome, worst)
-    print(printable(f"falsify {f.name}: {f.method} (seed {f.seed}) over {', '.join(f.space.keys)}, objective {f.objective}, {f.base.mode}"))
+    over = ", ".join(f"{d.key}{' (integers)' if d.integer else ''}" for d in f.space.dims)
+    print(printable(f"falsify {f.name}: {f.method} (seed {f.seed}) over {over}, objective {f.objective}, {f.base.mode}"))
     print(printable(outcome_text(outcome)))
+    if outcome.unit.note():
+        print(printable(outcome.unit.note()))
+    if outcome.unobserved():
+        print(f"{len(outcome.unobserved())} run(s) observed no pair within reach (objective +inf, ranked after every margin; not errors)")
     if outcome.diverged():
         print(f"{len(outcome.diverged())} run(s) diverged (their margin is the one reached before they ended): listed in report.md")
     if outcome.errors():
@@ -78,5 +87,5 @@ def falsify_command(args) -> int:
     names = [p.name for p in written] + (["worst/ (scenario.toml, summary.json, timeseries.parquet, recording.rrd)"] if worst is not None else [])
     print(printable(f"wrote {f.out_dir}/: {', '.join(names)}"))
     if args.keep is not None and worst is not None:
-        print(printable(f"kept {keep_worst(outcome, Path(args.keep))}"))
+        print(printable(kept_text(outcome, keep_worst(outcome, Path(args.keep)))))
     return EXIT_FAILED if outcome.violation else EXIT_OK

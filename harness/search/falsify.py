@@ -13,9 +13,19 @@ counterexample. Every point is flown by a :class:`harness.campaigns.points.Point
   every point of its generation by CMA-ES (:mod:`harness.search.optimizer`).
 - A run that diverged (status ``failure``: a non-finite state, a ground impact) keeps
   the margin it reached before it ended; it is flagged, and the report lists it.
+- A completed run whose limit state is empty observed no pair: a fleet over
+  :data:`harness.sim.separation.DENSE_MONITOR_MAX_AGENTS` agents observes only the pairs
+  that come within reach of the collision radius or of the volume. Its objective is
+  +inf: no pair came near, ranked above (after) every finite margin but not an error.
+
+Whether a key is searched over the reals or the integers is the setting's own type
+(:func:`typed_space`), and every ``--over`` range is checked at the box's centre and
+corners before anything flies (:func:`check_box`); margins are in the runs' length
+unit (:mod:`harness.search.units`).
 """
 
 import copy
+import math
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,9 +40,10 @@ from harness.campaigns.points import (
     volume_of,
     with_volume,
 )
-from harness.config.schema import ConfigError, Problem
+from harness.config.schema import ABSENT, ConfigError, Problem, show, toml_literal
 from harness.search.optimizer import METHODS, SearchResult, default_population, search
-from harness.search.space import Point, Space, parse_over
+from harness.search.space import Dimension, Point, Space, parse_over
+from harness.search.units import LengthUnit, length_unit
 
 OBJECTIVES = ("margin", "intrusion", "nmac", "well_clear")
 FALSIFY_MODES = ("unicycle", "6dof")
@@ -54,6 +65,7 @@ class Falsification:
     name: str
     out_dir: Path  # OUT/falsify/<name>
     sets: tuple[str, ...] = ()  # the --set overrides as given (base.fixed may add the volume the objective needs)
+    notes: tuple[str, ...] = ()  # what the command says on stderr before it flies (a key whose type could not be read)
 
     def settings(self) -> dict:
         return {
@@ -83,6 +95,7 @@ class Outcome:
     rows: tuple[dict, ...]  # one per evaluation, in order
     flown: int  # runs flown by this invocation
     reused: int  # runs read back from OUT/falsify/<name>/runs
+    unit: LengthUnit  # the length unit of the margins: the worst case's run's (the box's centre's when there is none)
 
     @property
     def best(self):
@@ -104,6 +117,10 @@ class Outcome:
 
     def errors(self) -> list[int]:
         return [i for i, r in enumerate(self.rows) if r.get("status") == "error"]
+
+    def unobserved(self) -> list[int]:
+        """Evaluations whose completed run observed no pair (objective +inf): none came within reach."""
+        return [i for i, e in enumerate(self.result.evaluations) if e.objective == math.inf]
 
 
 def load_falsification(file, over, objective="margin", budget=200, method="cmaes", seed=0, population=None,
@@ -129,13 +146,108 @@ def load_falsification(file, over, objective="margin", budget=200, method="cmaes
     if name in ("", ".", "..") or "/" in name or "\\" in name:
         raise ConfigError("harness falsify", [Problem("--name", name, "a folder name (no path separators)")])
     base = with_volume(plain, objective)
-    for point in space.checkpoints():
-        base.check(point, "--over")
+    space, notes = typed_space(base, space)
+    check_box(base, space)
     return Falsification(
         base=base, space=space, objective=objective, column=limit_state_column(objective), budget=budget, method=method,
         seed=seed, population=population or default_population(len(space.dims)), name=name,
-        out_dir=Path(out) / "falsify" / name, sets=plain.fixed,
+        out_dir=Path(out) / "falsify" / name, sets=plain.fixed, notes=notes,
     )
+
+
+def _loads(base: PointBase, point: Point) -> bool:
+    try:
+        base.prepare(point)
+    except ConfigError:
+        return False
+    return True
+
+
+def over_text(d: Dimension) -> str:
+    return f"--over {d.key}={d.low}:{d.high}"
+
+
+def typed_space(base: PointBase, space: Space) -> tuple[Space, tuple[str, ...]]:
+    """``space`` with each key real or integer as its setting is: a key that takes a float (a whole
+    number written as one, alone over the base) is real however its bounds are written
+    (``encounter.angle_deg=20:160`` searches the reals); one that takes only the integer is an
+    integer key (``seed``, ``encounter.n_agents``). Where neither loads (the key's value is refused
+    for another reason at that number), the written rule stays: both bounds integers make an
+    integer key, and a note says so."""
+    dims, notes, problems = [], [], []
+    for d in space.dims:
+        whole = round(0.5 * (d.low + d.high))  # tried as a float and as an integer: only the type differs
+        if _loads(base, ((d.key, float(whole)),)):
+            dims.append(Dimension(d.key, float(d.low), float(d.high), False))
+        elif _loads(base, ((d.key, int(whole)),)):
+            if not (float(d.low).is_integer() and float(d.high).is_integer()):
+                problems.append(Problem(over_text(d), ABSENT, f"{d.key} is an integer setting: integer bounds, e.g. {math.ceil(d.low)}:{math.floor(d.high)}", note=True))
+                continue
+            dims.append(Dimension(d.key, int(d.low), int(d.high), True))
+        else:
+            dims.append(d)
+            if d.integer:
+                notes.append(f"note: {over_text(d)}: the type of {d.key} could not be read off the scenario (it does not load "
+                             f"at {d.key}={whole}); searched over the integers {d.low} to {d.high}, as its bounds are written "
+                             f"(write {float(d.low)}:{float(d.high)} for the reals)")
+    if problems:
+        raise ConfigError(base.base_text, problems)
+    return Space(tuple(dims)), tuple(notes)
+
+
+def _related(key: str, other: str) -> bool:
+    """``key`` is ``other``, a key inside it or a table holding it."""
+    return key == other or key.startswith((f"{other}.", f"{other}[")) or other.startswith((f"{key}.", f"{key}["))
+
+
+def _fixed_keys(base: PointBase) -> list[str]:
+    from harness.config.overrides import KeyPathError, key_name, parse_key_path
+
+    keys = []
+    for text in base.fixed:
+        try:
+            keys.append(key_name(parse_key_path(text.partition("=")[0].strip())))
+        except KeyPathError:
+            keys.append(text.partition("=")[0].strip())
+    return keys
+
+
+def check_box(base: PointBase, space: Space) -> None:
+    """ConfigError unless the scenario loads for the mode at the box's centre and every corner (beyond
+    8 keys: each key's two ends): a problem at a key of the box names its ``--over KEY=LOW:HIGH``
+    and where in the box it failed; one at a ``--set`` key says so."""
+    for where, point in space.checkpoints():
+        try:
+            base.prepare(point)
+        except ConfigError as exc:
+            raise ConfigError(base.base_text, [_box_problem(p, where, space, _fixed_keys(base)) for p in exc.problems]) from None
+
+
+def _box_problem(p: Problem, where: str, space: Space, fixed: list[str]) -> Problem:
+    if p.unknown:
+        what = f"unknown key{p.expected}"
+    elif p.note or not p.key:
+        what = p.expected
+    else:
+        what = f"{'missing' if p.value is ABSENT else f'got {show(p.value)}'}; expected {p.expected}"
+    dim = next((d for d in space.dims if p.key and _related(p.key, d.key)), None)
+    if dim is not None:
+        key = over_text(dim)
+        if p.key != dim.key:
+            what = f"{p.key}: {what}"
+        return Problem(key, ABSENT, what if p.unknown else f"at {where}: {what}", note=True)
+    if p.key and any(_related(p.key, k) for k in fixed):
+        return Problem(f"{p.key} (set by --set)", ABSENT, what, note=True)
+    return Problem(p.key or "--over", ABSENT, f"{what} (at {where} of the --over box)", note=True)
+
+
+def objective_of(row: dict, column: str) -> float:
+    """The row's limit state (:func:`harness.campaigns.points.limit_state`: NaN for a run without one); a
+    completed run whose column is empty observed no pair within reach (a fleet over 64 agents observes
+    only the pairs near enough): +inf, no pair came near, not an error."""
+    if row.get("status") == "completed" and column in row and row[column] is None:
+        return math.inf
+    return limit_state(row, column)
 
 
 def run_falsification(f: Falsification, executor, progress=None) -> Outcome:
@@ -153,13 +265,14 @@ def run_falsification(f: Falsification, executor, progress=None) -> Outcome:
         failed[0] += sum(r.get("status") != "completed" for r in batch)
         if progress:
             progress(len(rows), f.budget, failed[0])
-        return [limit_state(r, f.column) for r in batch]
+        return [objective_of(r, f.column) for r in batch]
 
     if progress:
         progress(0, f.budget, 0)
     with executor.session():  # one pool of workers (or one cluster connection) for every generation
         result = search(objective_batch, f.space, f.budget, f.method, f.seed, f.population)
-    return Outcome(f, result, tuple(rows), runner.flown, runner.reused)
+    unit = length_unit(f.base.prepare(result.best.point if result.best is not None else f.space.centre()))
+    return Outcome(f, result, tuple(rows), runner.flown, runner.reused, unit)
 
 
 # -- the worst case, as a scenario of its own ------------------------------------
@@ -188,11 +301,13 @@ def header_lines(f: Falsification, outcome: Outcome, path: str) -> list[str]:
     values = ", ".join(f"{k} = {v!r}" for k, v in best.point)
     dirs = "".join(f" --aircraft-path {shlex.quote(d)}" for d in reproduce_dirs(f))
     found = "violates the requirement" if outcome.violation else "does not violate the requirement (the lowest found)"
+    note = outcome.unit.note()
     return [
         f"The worst case harness falsify found for {f.base.base_text} ({f.base.mode}): {f.objective} "
-        f"({f.column}) {best.objective:+.6g} m, which {found},",
+        f"({f.column}) {outcome.unit.text(best.objective, '+.6g')}, which {found},",
         f"at evaluation {best.index + 1} of {len(outcome.result.evaluations)} ({f.method}, seed {f.seed}, population {f.population}) over:",
         *(f"  {d.key} in [{d.low}, {d.high}]{' (integers)' if d.integer else ''}" for d in f.space.dims),
+        *([note[0].upper() + note[1:] + "."] if note else []),
         f"The point: {values}.",
         f"The base file's table with these overrides applied{' and ' + ', '.join(f.base.fixed) if f.base.fixed else ''}; it needs nothing else.",
         f"Reproduce: harness run {shlex.quote(path)} --mode {f.base.mode}{dirs}",
@@ -230,25 +345,44 @@ def fly_worst(outcome: Outcome, record: bool = True):
     return summary
 
 
+def _requirement(f: Falsification) -> dict:
+    """The [expect] of the requirement searched against: no intrusion, or no pair inside the volume."""
+    volume = volume_of(f.objective)
+    return {"modes": [f.base.mode], **({"max_intrusions": 0} if volume is None else {"clear_volumes": [volume]})}
+
+
+def kept_text(outcome: Outcome, path: Path) -> str:
+    """What ``--keep`` wrote and why, as the command prints it."""
+    f = outcome.falsification
+    stated = ", ".join(f"{k} = {toml_literal(v)}" for k, v in _requirement(f).items() if k != "modes")
+    lowest = outcome.unit.text(outcome.best.objective)
+    if outcome.violation:
+        return f"kept {path}: the violation ({f.objective} {lowest}); its [expect] ({stated}) fails while the law violates the requirement"
+    return (f"kept {path}: no violation was found; the closest case the search flew ({f.objective} {lowest}), with the requirement as "
+            f"its [expect] ({stated}), which it meets now: it fails if a change makes this case violate it")
+
+
 def keep_worst(outcome: Outcome, keep_dir: Path) -> Path:
     """``DIR/<name>.toml``: the worst case with an ``[expect]`` stating the requirement it was searched against,
-    so ``pytest --harness-suite DIR`` flies it as a regression test (failing while the law still violates it)."""
+    so ``pytest --harness-suite DIR`` flies it as a regression test. After a violation it fails while the
+    law still violates it; when none was found the case is the closest the search came, and it passes
+    until a change makes it violate the requirement (its header says which, and the margin found)."""
     from harness.output.files import write_text_atomic
     from harness.search.scenario_file import render_toml
 
     f = outcome.falsification
     table = worst_table(f, outcome.best.point, suffix="falsified")
-    volume = volume_of(f.objective)
-    expect = {"modes": [f.base.mode]}
-    if volume is None:
-        expect["max_intrusions"] = 0
-    else:
-        expect["clear_volumes"] = [volume]
-    table["expect"] = expect
+    table["expect"] = _requirement(f)
     path = Path(keep_dir) / f"{f.name}.toml"
-    header = header_lines(f, outcome, str(path))
-    header.insert(0, f"Regression case: [expect] states the requirement the search broke ({f.objective}: margin {outcome.best.objective:+.6g} m found);")
-    header.insert(1, "it fails while the law still violates it.")
+    lowest = outcome.unit.text(outcome.best.objective, "+.6g")
+    if outcome.violation:
+        intro = [f"Regression case: [expect] states the requirement the search broke ({f.objective}: margin {lowest} found);",
+                 "it fails while the law still violates it."]
+    else:
+        intro = [f"Regression case: no violation was found; this is the closest the search came ({f.objective}: lowest margin {lowest}).",
+                 "[expect] states the requirement searched against, which it meets now: it fails if a change makes this case violate it.",
+                 "Not evidence of safety outside the points the search flew."]
+    header = intro + header_lines(f, outcome, str(path))
     Path(keep_dir).mkdir(parents=True, exist_ok=True)
     write_text_atomic(path, render_toml(table, header))
     return path

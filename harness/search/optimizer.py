@@ -21,7 +21,10 @@ resumed search asks for exactly the points it asked for before.
 An objective may be NaN (the point's run had no value, e.g. its scenario did
 not load): it never becomes the best point, and CMA-ES ranks it below every
 other point of its generation (it is told the generation's largest finite value
-plus one; CMA-ES uses only the ranks of the values it is told).
+plus one; CMA-ES uses only the ranks of the values it is told). It may be +inf
+(a run in which no pair came within reach): it is a value, the best only when
+every other is +inf or NaN, and CMA-ES is told the largest finite value plus one
+for it (NaN then gets plus two: below every +inf).
 """
 
 import math
@@ -136,6 +139,15 @@ class _Coordinates:
         return tuple(out)
 
 
+def _told(values: list[float]) -> list[float]:
+    """What CMA-ES is told: the finite values, then +inf and NaN as finite stand-ins above them, in
+    that order (pycma wants finite values; it uses only their ranks)."""
+    finite = [v for v in values if math.isfinite(v)]
+    top = (max(finite) if finite else 0.0) + 1.0
+    nan = top + 1.0 if math.inf in values else top  # below every +inf; as before where there is none
+    return [v if math.isfinite(v) else top if v == math.inf else nan if math.isnan(v) else v for v in values]
+
+
 def _strategy(coords: _Coordinates, x0, population: int, rng):
     import cma
 
@@ -199,8 +211,6 @@ def _cmaes(objective_batch, space: Space, budget: int, seed: int, population: in
             generation += 1
             if n < len(xs):
                 break  # the budget ends inside this generation: nothing more to learn from it
-            finite = [v for v in values if not math.isnan(v)]
-            worst = (max(finite) if finite else 0.0) + 1.0
             with own:
-                es.tell(xs, [worst if math.isnan(v) else v for v in values])
+                es.tell(xs, _told(values))
     return evaluations, restarts

@@ -7,29 +7,32 @@ so the file flies the run the search flew, bit for bit.
 """
 
 import json
-import math
 import re
+
+from harness.config.schema import toml_literal
 
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 
 
 def _key(key: str) -> str:
-    return key if _BARE_KEY.fullmatch(key) else json.dumps(key, ensure_ascii=False)
+    return key if _BARE_KEY.fullmatch(key) else _string(key)
+
+
+def _string(value: str) -> str:
+    """A TOML basic string. Not toml_literal's: its ASCII-only JSON writes a character beyond the
+    Basic Multilingual Plane as a surrogate pair of escapes, which TOML refuses. Written with its
+    characters as they are instead, DEL is the one character TOML wants escaped that JSON leaves."""
+    return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
 def _literal(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
+    """``value`` as TOML: numbers and booleans as toml_literal writes them (a float's repr, nan and
+    inf included, reads back to the same double); strings, arrays and inline tables here, since they
+    may hold strings and tables, which toml_literal does not write."""
+    if isinstance(value, (bool, int, float)):
+        return toml_literal(value)
     if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)  # a JSON string is a TOML basic string
+        return _string(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_literal(v) for v in value) + "]"
     if isinstance(value, dict):
