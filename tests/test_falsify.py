@@ -390,3 +390,17 @@ def test_bench_falsify_prints_both_methods_and_their_ratio():
     assert "(x L = 50 m: " in text  # the target in metres beside it
     # the ratio's line: a ratio, a bound, or (at this tiny budget) that CMA-ES did not reach the target
     assert "turn_limited_seed6" in ratios and any(line.strip().startswith("runs to within 5 %") for line in lines)
+
+
+def test_runs_that_diverge_are_listed_with_the_margin_they_reached(tmp_path):
+    # a law that commands NaN for one agent once they sense each other: every run ends in a failure
+    # (status "failed"); the search keeps the margin each reached and says they diverged
+    base = tmp_path / "head_on.toml"
+    base.write_text((ROOT / "scenarios" / "paper_head_on.toml").read_text().replace("Ra_m = 4.0\n", ""))
+    code, out, err = cli("falsify", base, "--over", "agents[1].heading_deg=260.0:280.0", "--budget", 6, "--workers", 1, "--out", tmp_path, "--set", "law.kind=test_laws:nan_for_the_second_agent")
+    assert "Traceback" not in err, err
+    assert "6 run(s) diverged" in out, out
+    doc = json.loads((tmp_path / "falsify" / "head_on" / "falsify.json").read_text())
+    assert len(doc["diverged"]) == 6
+    history = list(csv.DictReader(open(tmp_path / "falsify" / "head_on" / "history.csv")))
+    assert all(r["status"] == "failed" and float(r["objective"]) > 0 for r in history)  # the margin before the failure: they never met

@@ -113,7 +113,7 @@ class Outcome:
 
     def diverged(self) -> list[int]:
         """Evaluations whose run diverged (status failure): their objective is the margin reached before it ended."""
-        return [i for i, r in enumerate(self.rows) if r.get("status") == "failure"]
+        return [i for i, r in enumerate(self.rows) if r.get("status") == "failed"]
 
     def errors(self) -> list[int]:
         return [i for i, r in enumerate(self.rows) if r.get("status") == "error"]
