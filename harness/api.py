@@ -280,8 +280,8 @@ def falsify(file, over, *, objective="margin", budget=200, method="cmaes", seed=
     """Search the box ``over`` of scenario keys for the run of lowest ``objective``, as ``harness falsify`` does
     (docs/falsify.md), into ``OUT/falsify/<name>/``; an interrupted search resumes when called again.
 
-    ``over``: ``{"encounter.angle_deg": (20.0, 160.0), ...}`` or ``["KEY=LOW:HIGH", ...]`` (integer bounds: an
-    integer key). ``keep``: a folder that gets the worst case with its ``[expect]``. Workers are processes that
+    ``over``: ``{"encounter.angle_deg": (20.0, 160.0), ...}`` or ``["KEY=LOW:HIGH", ...]`` (a key is searched over the
+    integers only where its setting is an integer). ``keep``: a folder that gets the worst case with its ``[expect]``. Workers are processes that
     import the caller's script again: call it under ``if __name__ == "__main__":``.
 
         result = falsify("scenarios/encounters/crossing.toml", {"encounter.angle_deg": (20.0, 160.0)}, budget=60)
