@@ -2,11 +2,13 @@
 
 import os
 import sys
+import time
 from pathlib import Path
 
 from harness.config.schema import ConfigError, Problem
 
 METHODS = ("monte_carlo", "importance", "subset")
+DEFAULT_BATCH = 100  # runs per OpenTURNS block: one call to the executors, one progress line
 
 
 def add_parser(sub, aircraft_path_arg, modes):
@@ -17,7 +19,8 @@ def add_parser(sub, aircraft_path_arg, modes):
     p.add_argument("--budget", type=int, metavar="N", help="the most runs to fly (default: the file's samples)")
     p.add_argument("--target-cov", type=float, metavar="C", help="monte_carlo, importance: stop once the estimate's coefficient of variation is at most C")
     p.add_argument("--seed", type=int, metavar="S", help="the sampling's seed (default: the file's seed); the scenario seed stays the file's")
-    p.add_argument("--batch", type=int, default=100, metavar="N", help="runs per batch: flown together on the workers, one progress line (default 100)")
+    p.add_argument("--batch", type=int, default=DEFAULT_BATCH, metavar="N",
+                   help=f"runs per batch: flown together on the workers, one progress line (default {DEFAULT_BATCH})")
     p.add_argument("--stage-size", type=int, metavar="N", help="importance: runs per adaptive stage and subset: runs per level (default budget / 5)")
     p.add_argument("--risk-ratio", action="store_true", help="also fly the navigation_only reference on the same encounters and give the risk ratio")
     p.add_argument("--mode", choices=modes, default=None, help="the world (default: the file's mode)")
@@ -53,7 +56,7 @@ def _check_options(budget, target_cov, method, seed, batch, stage_size, workers,
     return problems
 
 
-def prepare_estimate(file, *, event="intrusion", method="monte_carlo", budget=None, target_cov=None, seed=None, batch=100,
+def prepare_estimate(file, *, event="intrusion", method="monte_carlo", budget=None, target_cov=None, seed=None, batch=DEFAULT_BATCH,
                      stage_size=None, risk_ratio=False, mode=None, sets=(), aircraft_path=(), out="runs", name=None, workers=1):
     """(study, settings, output folder) of one estimate: every option and the file checked before anything flies."""
     from harness.config.search import extra_dirs
@@ -70,6 +73,18 @@ def prepare_estimate(file, *, event="intrusion", method="monte_carlo", budget=No
         raise ConfigError("harness estimate", [Problem("--stage-size", stage, f"at least one batch ({batch} runs; see --batch)")])
     settings = Settings(method, budget, target_cov, study.seed if seed is None else seed, batch, stage, risk_ratio)
     return study, settings, Path(out) / "estimate" / (name or study.name)
+
+
+def progress_lines(name: str, method: str):
+    """``progress(law, runs, total, stage, diverged)``: one line per batch on stderr, as a campaign's progress reads."""
+    start = time.monotonic()
+
+    def show(law, n, total, stage, diverged=0):
+        done = f"{n}/{total}" if total else str(n)
+        print(f"estimate {name} [{law}, {method}] {stage}: {done} runs ({diverged} failed)  {time.monotonic() - start:6.1f} s",
+              file=sys.stderr, flush=True)
+
+    return show
 
 
 def cmd_estimate(args) -> int:
@@ -89,8 +104,7 @@ def cmd_estimate(args) -> int:
     name, method = out_dir.name, settings.method
     executor = executor_for(args.workers, args.scheduler)
 
-    def progress(law, n, b, stage_label):
-        print(f"estimate {name} [{law}, {method}]: {stage_label}: {n} runs", file=sys.stderr, flush=True)
+    progress = progress_lines(name, method)
 
     def fly():
         try:

@@ -17,7 +17,9 @@
   Markov chains' correlation).
 
 Each is seeded with ``ot.RandomGenerator.SetSeed(seed)`` before it starts, so with the
-same inputs it draws the same points and, its runs stored, replays them.
+same inputs it draws the same points and, its runs stored, replays them. Each runs in the
+algorithm's own process (:mod:`harness.reliability.algorithm`), ``limit_state`` sending
+its samples to the estimate's process to be flown.
 """
 
 import math
@@ -57,15 +59,7 @@ def _event(limit_state, distribution):
     return ot.ThresholdEvent(output, ot.Less(), 0.0)
 
 
-def _run(algorithm, limit_state):
-    try:
-        algorithm.run()
-    except Exception:
-        limit_state.reraise()
-        raise
-
-
-def _simulate(event, experiment, limit_state, runs: int, batch: int, target_cov: float | None):
+def _simulate(event, experiment, runs: int, batch: int, target_cov: float | None):
     """A ProbabilitySimulationAlgorithm over ``runs`` (whole batches), stopping early at ``target_cov``."""
     import openturns as ot
 
@@ -74,7 +68,7 @@ def _simulate(event, experiment, limit_state, runs: int, batch: int, target_cov:
     algorithm.setMaximumOuterSampling(max(1, runs // batch))
     algorithm.setMaximumCoefficientOfVariation(target_cov or 0.0)  # 0: no CoV stop (OpenTURNS' default is 0.1)
     algorithm.setMaximumStandardDeviation(0.0)
-    _run(algorithm, limit_state)
+    algorithm.run()
     return algorithm.getResult()
 
 
@@ -87,7 +81,7 @@ def monte_carlo(distribution, limit_state, seed: int, budget: int, batch: int, t
 
     ot.RandomGenerator.SetSeed(seed)
     limit_state.stage = "monte_carlo"
-    result = _simulate(_event(limit_state, distribution), ot.MonteCarloExperiment(), limit_state, budget, batch, target_cov)
+    result = _simulate(_event(limit_state, distribution), ot.MonteCarloExperiment(), budget, batch, target_cov)
     evs = limit_state.evaluations
     events = sum(e.g < 0 for e in evs)
     return Outcome(float(result.getProbabilityEstimate()), _cov(result, events), len(evs), events,
@@ -114,8 +108,8 @@ def importance(distribution, limit_state, seed: int, budget: int, batch: int, ta
     nais = ot.NAIS(event, QUANTILE_LEVEL)
     nais.setBlockSize(batch)
     nais.setMaximumOuterSampling(stage_size // batch)
-    limit_state.stage = "stage"
-    _run(nais, limit_state)
+    limit_state.stage = "adaptive stages"
+    nais.run()
     size = (stage_size // batch) * batch
     adaptive = len(limit_state.evaluations)
     _label_stages(limit_state, 0, size, "stage")
@@ -127,7 +121,7 @@ def importance(distribution, limit_state, seed: int, budget: int, batch: int, ta
         raise _budget_error(f"the {len(levels)} adaptive stages took {adaptive} of the budget's {budget} runs, leaving less than a batch "
                             f"({batch}) for the final stage")
     limit_state.stage = "final"
-    result = _simulate(event, ot.ImportanceSamplingExperiment(auxiliary), limit_state, left, batch, target_cov)
+    result = _simulate(event, ot.ImportanceSamplingExperiment(auxiliary), left, batch, target_cov)
     final = tuple(range(adaptive, len(limit_state.evaluations)))
     us = distribution.getIsoProbabilisticTransformation()(ot.Sample([list(limit_state.evaluations[k].values) for k in final]))
     standard = ot.Normal(distribution.getDimension())
@@ -146,8 +140,8 @@ def subset(distribution, limit_state, seed: int, batch: int, level_size: int) ->
     algorithm.setConditionalProbability(CONDITIONAL_PROBABILITY)
     algorithm.setBlockSize(batch)
     algorithm.setMaximumOuterSampling(level_size // batch)
-    limit_state.stage = "level"
-    _run(algorithm, limit_state)
+    limit_state.stage = "levels"
+    algorithm.run()
     size = (level_size // batch) * batch
     _label_stages(limit_state, 0, size, "level")
     result = algorithm.getResult()
