@@ -161,15 +161,52 @@ def frozen_marginal(values):
     return stats.triang((mode - low) / (high - low), loc=low, scale=high - low)
 
 
+# Points per draw of a [distribution] design: harness estimate's default --batch, the block its
+# Monte Carlo draws at a time, so a sweep flies the points that estimate would
+DISTRIBUTION_BLOCK = 100
+
+
+def openturns_marginal(values):
+    """A declared marginal ``[NAME, parameters...]`` (validated) as an OpenTURNS distribution."""
+    import openturns as ot
+
+    name, *p = values
+    p = [float(v) for v in p]
+    if name == "normal":
+        return ot.Normal(p[0], p[1])
+    if name == "uniform":
+        return ot.Uniform(p[0], p[1])
+    if name == "truncated_normal":
+        return ot.TruncatedNormal(*p)
+    if name == "lognormal":
+        return ot.LogNormal(p[0], p[1])  # mu_log, sigma_log: the normal's parameters of log(x)
+    if name == "triangular":
+        return ot.Triangular(*p)
+    raise ValueError(f"unknown distribution {name!r}")
+
+
+def openturns_joint(keys, marginals):
+    """The declared marginals as one OpenTURNS distribution (independent: the independent copula), described by their keys."""
+    import openturns as ot
+
+    dist = ot.JointDistribution([openturns_marginal(m) for m in marginals])
+    dist.setDescription(list(keys))
+    return dist
+
+
 def draw_distribution(design: DistributionDesign, seed: int) -> tuple[tuple, ...]:
-    """One column of ``samples`` values per key: each marginal's quantile function at uniform draws
-    from one generator seeded by the sweep's seed (the keys independent)."""
-    rng = np.random.default_rng([seed, 0x5EED, 0xD15])
-    columns = []
-    for values in design.marginals.values():
-        u = rng.random(design.samples)
-        columns.append(tuple(float(x) for x in frozen_marginal(values).ppf(u)))
-    return tuple(columns)
+    """One column of ``samples`` values per key: the joint distribution of the marginals (independent)
+    sampled by OpenTURNS' generator seeded with the sweep's seed, in blocks of :data:`DISTRIBUTION_BLOCK`:
+    the points, in order, that ``harness estimate --method monte_carlo`` draws from the same file at its
+    default ``--seed`` and ``--batch``."""
+    import openturns as ot
+
+    dist = openturns_joint(design.marginals, design.marginals.values())
+    ot.RandomGenerator.SetSeed(seed)
+    rows = []
+    for start in range(0, design.samples, DISTRIBUTION_BLOCK):
+        rows += [tuple(float(v) for v in x) for x in dist.getSample(min(DISTRIBUTION_BLOCK, design.samples - start))]
+    return tuple(tuple(r[k] for r in rows) for k in range(len(design.marginals)))
 
 
 def read_sweep_file(path) -> tuple[SweepFile, Path]:
