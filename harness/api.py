@@ -329,7 +329,7 @@ def estimate(file, *, event="intrusion", method="monte_carlo", budget=None, targ
     does (docs/estimate.md), into ``OUT/estimate/<name>/``; an interrupted estimate resumes when called again.
 
     ``progress``: True for a line on stderr per batch, False for none, or a callable
-    ``(law, runs, budget, stage)``. Raises ConfigError on bad input, and
+    ``(law, runs, budget, stage)`` (or with a fifth argument, the runs that failed so far). Raises ConfigError on bad input, and
     :class:`harness.reliability.limit_state.BudgetExhausted` / ``RunFailed`` when no estimate can be made.
 
         result = estimate("scenarios/estimates/head_on_1e-4.toml", method="importance", target_cov=0.3)
@@ -338,7 +338,7 @@ def estimate(file, *, event="intrusion", method="monte_carlo", budget=None, targ
     import pandas as pd
 
     from harness.campaigns.executors import executor_for
-    from harness.reliability.command import prepare_estimate
+    from harness.reliability.command import prepare_estimate, progress_lines
     from harness.reliability.estimate import run_estimate
     from harness.reliability.report import write_outputs
 
@@ -349,8 +349,7 @@ def estimate(file, *, event="intrusion", method="monte_carlo", budget=None, targ
     )
     executor = executor_for(workers, scheduler)
     if progress is True:
-        def progress(law, n, b, stage):
-            print(f"estimate {out_dir.name} [{law}, {settings.method}]: {stage}: {n} runs", file=sys.stderr, flush=True)
+        progress = progress_lines(out_dir.name, settings.method)
     runs_before = len(list((out_dir / "runs").glob("*.json")))
     with executor.session():
         flown = run_estimate(study, settings, out_dir, executor, progress or None)
