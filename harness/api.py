@@ -330,7 +330,10 @@ def estimate(file, *, event="intrusion", method="monte_carlo", budget=None, targ
 
     ``progress``: True for a line on stderr per batch, False for none, or a callable
     ``(law, runs, budget, stage)`` (or with a fifth argument, the runs that failed so far). Raises ConfigError on bad input, and
-    :class:`harness.reliability.limit_state.BudgetExhausted` / ``RunFailed`` when no estimate can be made.
+    :class:`harness.reliability.limit_state.BudgetExhausted` / ``RunFailed`` (or
+    :class:`harness.reliability.algorithm.AlgorithmFailed`) when no estimate can be made. The
+    algorithm runs in a process of its own, which imports the caller's script again: call it
+    under ``if __name__ == "__main__":``, with any number of workers.
 
         result = estimate("scenarios/estimates/head_on_1e-4.toml", method="importance", target_cov=0.3)
         result.estimate.probability, result.estimate.cov

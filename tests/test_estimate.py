@@ -10,8 +10,11 @@ estimator that breaks coverage shows as misses across seeds, not in one).
 import csv
 import json
 import math
+import os
 import shutil
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -21,8 +24,6 @@ from scipy.stats import norm
 
 from controllers.lawkit import law
 from harness.cli import main
-
-from conftest import harness_popen
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "scenarios" / "estimates"
@@ -181,20 +182,26 @@ def test_an_unknown_event_exits_2(tmp_path, capsys):
 
 
 def test_an_interrupted_estimate_ends_as_a_campaign_does_and_resumes_to_the_same_samples(tmp_path, capsys):
-    """SIGINT while the algorithm waits on a batch flying on two workers: exit 130, the resume message,
-    no traceback (OpenTURNS' own SIGINT handler once made this a segfault); resumed, the same files."""
+    """SIGINT to the whole process group (as a terminal's Ctrl-C sends it) while the algorithm waits on a
+    batch flying on two workers: exit 130, the resume message, no traceback and no abort of the algorithm's
+    process (OpenTURNS' own SIGINT handler never sees it); resumed, the same files."""
     case = write_case(tmp_path, "small", SMALL)
     args = (case, "--method", "importance", "--budget", 40, "--batch", 10, "--stage-size", 10)
     # the numpy specification flies a run in about a tenth of a second, so the interrupt lands mid-estimate
-    proc = harness_popen("estimate", *args, "--workers", 2, "--out", tmp_path, env={"HARNESS_KERNELS": "numpy"})
+    # the installed console script, as a user runs it: its main module is what the algorithm's process imports again
+    script = Path(sys.executable).with_name("harness")
+    proc = subprocess.Popen([str(script), "estimate", *map(str, args), "--workers", "2", "--out", str(tmp_path)], cwd=ROOT,
+                            env=dict(os.environ, HARNESS_KERNELS="numpy"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     runs = tmp_path / "estimate" / "small" / "runs"
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and len(list(runs.glob("*.json"))) < 8:
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "interrupted;" in err and "run the same command to resume" in err and "Traceback" not in err, err
+    assert "terminate called" not in err and "InterruptionException" not in err, err
     assert 8 <= len(list(runs.glob("*.json"))) < 40
     assert estimate(capsys, *args, "--workers", 1, "--out", tmp_path)[0] == 0
     assert estimate(capsys, *args, "--workers", 1, "--out", tmp_path / "fresh")[0] == 0

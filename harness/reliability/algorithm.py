@@ -5,8 +5,9 @@ the library (restoring the previous one after), and that handler throws a C++
 exception from wherever the signal lands. An algorithm's ``run()`` is such a call, and
 the runs fly inside its callbacks, so a Ctrl-C during an estimate would land in
 Python's own frames or a worker pool being stopped, and end the process in a segfault
-or an abort. So the algorithm runs in a child process that blocks SIGINT and SIGTERM in
-all its threads before it imports OpenTURNS; it sends each sample it wants evaluated
+or an abort. So the algorithm runs in a child process, in a process group of its own
+(a terminal's Ctrl-C does not reach it), that blocks SIGINT and SIGTERM before it imports
+OpenTURNS; it sends each sample it wants evaluated
 down a pipe and waits. The estimate's process never calls OpenTURNS: it flies the
 batches with :class:`harness.reliability.limit_state.LimitState`, and an interrupt
 there is an ordinary :class:`harness.output.interrupts.Interrupted`, raised in Python,
@@ -14,10 +15,15 @@ after which the child is ended (its finished runs are stored, so the same comman
 resumes). The child exits by itself when the pipe closes (its parent gone).
 """
 
+import os
 import signal
 
 # the child's messages: ("batch", stage, points), ("done", outcome, evaluations), ("error", exception)
 BATCH, DONE, ERROR = "batch", "done", "error"
+
+
+class AlgorithmFailed(Exception):
+    """The algorithm's process failed or ended without a result; the message says how."""
 
 
 class _Stopped(Exception):
@@ -64,7 +70,11 @@ class _Remote:
 
 
 def _child(conn, method: str, keys, marginals, column: str, args: tuple):
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})  # before any thread starts: all inherit it
+    # A process group of its own: a terminal's Ctrl-C goes to the foreground group, and threads
+    # started while the spawned process imported its parent's main module (numpy's BLAS pool)
+    # do not have the mask below; the estimate's process ends this one itself.
+    os.setpgid(0, 0)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})  # the threads started from here on inherit it
     from harness.reliability import methods
     from harness.reliability.distribution import joint
 
@@ -101,7 +111,10 @@ def run_algorithm(method: str, args: tuple, keys, marginals, limit_state):
             try:
                 message = here.recv()
             except EOFError:
-                raise RuntimeError(f"the estimate's algorithm process ended without a result (exit status {process.exitcode})") from None
+                process.join(5.0)
+                raise AlgorithmFailed(f"the estimate's algorithm process ended without a result (exit status {process.exitcode}); "
+                                      "from a script, start the estimate under if __name__ == \"__main__\": (the process imports the "
+                                      "script again)") from None
             if message[0] == BATCH:
                 _, limit_state.stage, xs = message
                 limit_state.evaluate(xs)
@@ -112,7 +125,10 @@ def run_algorithm(method: str, args: tuple, keys, marginals, limit_state):
                 finished = True
                 return outcome
             else:
-                raise message[1]
+                error = message[1]
+                if isinstance(error, Exception) and type(error).__module__.startswith("harness."):
+                    raise error  # the estimate's own (BudgetExhausted): its message says what to change
+                raise AlgorithmFailed(f"the estimate's algorithm failed: {type(error).__name__}: {error}") from error
     finally:
         here.close()  # the child, if it waits for a batch, sees the pipe closed and stops
         if not finished:

@@ -93,6 +93,7 @@ def cmd_estimate(args) -> int:
     from harness.output.interrupts import EXIT_FAILED, EXIT_OK
     from harness.output.text import printable
     from harness.reliability.estimate import run_estimate
+    from harness.reliability.algorithm import AlgorithmFailed
     from harness.reliability.limit_state import BudgetExhausted, RunFailed
     from harness.reliability.report import outcome_lines, write_outputs
 
@@ -110,14 +111,14 @@ def cmd_estimate(args) -> int:
         try:
             with executor.session():  # one pool of workers (or one cluster connection) for every batch
                 return run_estimate(study, settings, out_dir, executor, progress)
-        except (BudgetExhausted, RunFailed) as exc:
+        except (BudgetExhausted, RunFailed, AlgorithmFailed) as exc:
             return exc
 
     flown, status = resumable("estimate", out_dir, "*.json", fly)
     if flown is None:
         return status
     if isinstance(flown, Exception):
-        print(printable(f"harness estimate: no estimate: {flown}"), file=sys.stderr)
+        print("\n".join(printable(line) for line in f"harness estimate: no estimate: {flown}".splitlines()), file=sys.stderr)
         return EXIT_FAILED
     written = write_outputs(study, flown, out_dir)
     print("\n".join(printable(line) for line in outcome_lines(flown.estimate)))

@@ -117,7 +117,8 @@ def run_estimate(study: EstimateStudy, s: Settings, out_dir: Path, executor, pro
             weights = None if s.method == "monte_carlo" else list(outcome.weights)
             rr = risk.paired_risk_ratio(law_events, ref_events, weights=weights, event=study.event)
             ref_figures = None
-            covs = (_weighted_cov(law_events, weights), _weighted_cov(ref_events, weights))
+            # the law's CoV is its estimate's (OpenTURNS'); the reference's, of the same weighted mean on its events
+            covs = (defined_cov(outcome.cov), _weighted_cov(ref_events, weights))
         ratio = {"risk_ratio": _plain(rr), "reference_law": "navigation_only",
                  "reference_estimate": ref_figures, "reference_seed": s.seed + 1 if s.method == "subset" else s.seed,
                  "cov_law": covs[0], "cov_reference": covs[1], "reference_diverged": sum(e.status != COMPLETED for e in reference)}

@@ -118,7 +118,7 @@ def importance(distribution, limit_state, seed: int, budget: int, batch: int, ta
     auxiliary = nais.getResult().getAuxiliaryDistribution()
     left = budget - adaptive
     if left < batch:
-        raise _budget_error(f"the {len(levels)} adaptive stages took {adaptive} of the budget's {budget} runs, leaving less than a batch "
+        raise _budget_error(f"the {len(levels)} adaptive stage{'s' if len(levels) != 1 else ''} took {adaptive} of the budget's {budget} runs, leaving less than a batch "
                             f"({batch}) for the final stage")
     limit_state.stage = "final"
     result = _simulate(event, ot.ImportanceSamplingExperiment(auxiliary), left, batch, target_cov)
@@ -129,7 +129,7 @@ def importance(distribution, limit_state, seed: int, budget: int, batch: int, ta
     events = sum(limit_state.evaluations[k].g < 0 for k in final)
     return Outcome(float(result.getProbabilityEstimate()), _cov(result, events), len(limit_state.evaluations), events,
                    final=final, weights=tuple(weights), levels=levels,
-                   note=f"NAIS: {len(levels)} adaptive stages of {size} runs, then {len(final)} runs from the last stage's density")
+                   note=f"NAIS: {len(levels)} adaptive stage{'s' if len(levels) != 1 else ''} of {size} runs, then {len(final)} runs from the last stage's density")
 
 
 def subset(distribution, limit_state, seed: int, batch: int, level_size: int) -> Outcome:

@@ -11,7 +11,7 @@ counterexample. Every point is flown by a :class:`harness.campaigns.points.Point
 - A point whose run is an error (its scenario does not load, e.g. the agents start
   touching) has no objective: NaN in the history, never the best, and ranked below
   every point of its generation by CMA-ES (:mod:`harness.search.optimizer`).
-- A run that diverged (status ``failure``: a non-finite state, a ground impact) keeps
+- A run that diverged (status ``failed``: a non-finite state, a ground impact) keeps
   the margin it reached before it ended; it is flagged, and the report lists it.
 - A completed run whose limit state is empty observed no pair: a fleet over
   :data:`harness.sim.separation.DENSE_MONITOR_MAX_AGENTS` agents observes only the pairs
@@ -112,7 +112,7 @@ class Outcome:
         return best is not None and best.objective < 0
 
     def diverged(self) -> list[int]:
-        """Evaluations whose run diverged (status failure): their objective is the margin reached before it ended."""
+        """Evaluations whose run diverged (status failed): their objective is the margin reached before it ended."""
         return [i for i, r in enumerate(self.rows) if r.get("status") == "failed"]
 
     def errors(self) -> list[int]:
