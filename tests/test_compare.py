@@ -167,16 +167,24 @@ def test_severity_is_averaged_over_losses_of_separation_not_runs():
     assert entry["ipr"] == 0.0 and entry["dep"] == 0.0  # the reference against itself
 
 
-def test_a_tiny_suite_gives_the_hand_calculated_severity_ipr_and_dep(tmp_path):
-    # navigation only passes the two encounters at 1.0 m and 0.5 m (straight lines): LoS severities
-    # (2 - 1.0) / 2 = 0.5 and (2 - 0.5) / 2 = 0.75; one predicted conflict each
+@pytest.fixture(scope="module")
+def tiny_suite(tmp_path_factory):
+    """Two head-on encounters, passed by navigation alone at 1.0 m and 0.5 m, compared once:
+    (the comparison's folder, its printed table)."""
+    tmp_path = tmp_path_factory.mktemp("tiny")
     suite = tmp_path / "suite"
     suite.mkdir()
     (suite / "offset_10.toml").write_text(_head_on(1.0, "offset_10"))
     (suite / "offset_05.toml").write_text(_head_on(0.5, "offset_05"))
     code, out, err = cli("compare", suite, "--laws", "roelofsen2015", "--out", tmp_path / "out", "--workers", "1")
     assert code == 0, err
-    folder = tmp_path / "out" / "compare" / "suite"
+    return tmp_path / "out" / "compare" / "suite", out
+
+
+def test_a_tiny_suite_gives_the_hand_calculated_severity_ipr_and_dep(tiny_suite):
+    # navigation only passes the two encounters at 1.0 m and 0.5 m (straight lines): LoS severities
+    # (2 - 1.0) / 2 = 0.5 and (2 - 0.5) / 2 = 0.75; one predicted conflict each
+    folder, out = tiny_suite
     rows = {(r["law"], r["scenario"]): r for r in _csv(folder / "results.csv")}
     assert len(rows) == 4  # 2 encounters x (roelofsen2015 + the reference, flown unlisted)
     # 1e-9: the sampled pass at t = 50 s is exact up to the rounding of positions flown 1000 law steps
@@ -322,16 +330,10 @@ def test_risk_ratios_per_law_and_per_volume_pair_the_encounters_both_completed()
     assert "other_risk_ratio" not in plain and "nmac_risk_ratio" in plain
 
 
-def test_compare_reports_each_laws_risk_ratio_with_its_interval(tmp_path):
+def test_compare_reports_each_laws_risk_ratio_with_its_interval(tiny_suite):
     # navigation only loses separation on both encounters (passes at 1.0 and 0.5 m), the paper's law on
     # neither: ratio 0, its upper bound z^2 / 2 (every encounter a reference-only event, docs/risk.md)
-    suite = tmp_path / "suite"
-    suite.mkdir()
-    (suite / "offset_10.toml").write_text(_head_on(1.0, "offset_10"))
-    (suite / "offset_05.toml").write_text(_head_on(0.5, "offset_05"))
-    code, out, err = cli("compare", suite, "--laws", "roelofsen2015", "--out", tmp_path / "out", "--workers", "1")
-    assert code == 0, err
-    folder = tmp_path / "out" / "compare" / "suite"
+    folder, out = tiny_suite
     laws = {r["law"]: r for r in _csv(folder / "laws.csv")}
     law, ref = laws["roelofsen2015"], laws["navigation_only"]
     assert float(law["risk_ratio"]) == 0.0 and float(law["risk_ratio_low"]) == 0.0
