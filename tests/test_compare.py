@@ -339,8 +339,8 @@ def test_compare_reports_each_laws_risk_ratio_with_its_interval(tiny_suite):
     assert float(law["risk_ratio"]) == 0.0 and float(law["risk_ratio_low"]) == 0.0
     assert float(law["risk_ratio_high"]) == pytest.approx(Z95**2 / 2, rel=1e-9)  # 1e-9: the root finder's tolerance
     assert float(ref["risk_ratio"]) == 1.0
-    assert float(ref["risk_ratio_low"]) == pytest.approx(2 / (2 + Z95**2), rel=1e-9)
-    assert float(ref["risk_ratio_high"]) == pytest.approx(1 + Z95**2 / 2, rel=1e-9)
+    assert float(ref["risk_ratio_low"]) == pytest.approx(2 / (2 + Z95**2), rel=1e-9)  # 1e-9: the root finder's tolerance
+    assert float(ref["risk_ratio_high"]) == pytest.approx(1 + Z95**2 / 2, rel=1e-9)  # likewise
     report = (folder / "report.md").read_text()
     for text in (out, report):
         assert "risk ratio (95%)" in text and "0 [0, 1.92]" in text and "1 [0.342, 2.92]" in text

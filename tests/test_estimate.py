@@ -81,6 +81,7 @@ def test_each_method_covers_the_1e2_probability(tmp_path, capsys, method, budget
     e = result(tmp_path, "head_on_1e-2")
     assert e["low"] <= P_1E2 <= e["high"], e  # the 95 % interval is the tolerance
     assert e["runs"] <= budget and e["method"] == method
+    # isclose's default 1e-9: the same formula, evaluated from the rounded JSON values
     assert math.isclose(e["mc_equivalent_runs"], (1 - e["probability"]) / (e["probability"] * e["cov"] ** 2))
     assert "95 % interval" in out and "P(intrusion)" in out
     for name in ("samples.csv", "estimate.json", "report.md", "estimate.png"):

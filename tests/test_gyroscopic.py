@@ -60,6 +60,7 @@ def test_speed_reduction_slows_by_the_weight_and_turns_at_the_slower_speed():
     u, v, w = command([60.0], [6.0], heading_error_rad=0.1, params=params)
     w_hand = 1701 / 2197
     v_hand = 1.0 - 0.2 * w_hand
+    # rel 1e-12: a few roundings of the same arithmetic in another order; abs 1e-6: the six digits quoted
     assert v == pytest.approx(v_hand, rel=1e-12) and v == pytest.approx(0.845153, abs=1e-6)
     assert u == pytest.approx(0.6 * (1 - w_hand) * 0.1 - w_hand * math.pi * v_hand / 6, rel=1e-12)
 
@@ -115,7 +116,7 @@ def test_opposite_obstacles_add_their_turn_rates_instead_of_cancelling():
     # mirror obstacles at +-60 deg, 6 m: the net force is exactly zero, so the tie rule turns right,
     # at the sum of both turn rates, 2 (1701/2197) pi / 6
     u, v, w = command([60.0, -60.0], [6.0, 6.0])
-    assert u == pytest.approx(-2 * (1701 / 2197) * math.pi / 6, rel=1e-12)
+    assert u == pytest.approx(-2 * (1701 / 2197) * math.pi / 6, rel=1e-12)  # 1e-12: the hand value's other order of roundings
     # a nearer one on the right wins the side: left turn, at the sum
     u2, _, _ = command([60.0, -60.0], [6.0, 5.0])
     assert u2 > 0.0

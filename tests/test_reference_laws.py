@@ -160,7 +160,7 @@ def test_mvp_head_on_with_a_lateral_offset_by_hand():
     dist = math.sqrt(401.0)
     grazed = 3.15 / math.cos(math.asin(3.15 / dist) - math.asin(1.0 / dist))
     dv_north = (grazed - 1.0) / 10.0
-    assert dv_north == pytest.approx(0.21685, abs=1e-5)
+    assert dv_north == pytest.approx(0.21685, abs=1e-5)  # 1e-5: the value is quoted to five decimals
     # agent 0 moves away from the miss: v = (1, -dv): heading atan2(-0.21685, 1) = -12.23 deg, |v| = 1.023 -> Vmax
     assert u[0] == pytest.approx(1.0 * math.atan2(-dv_north, 1.0), abs=ROUND_TRIP)
     assert math.degrees(u[0]) == pytest.approx(-12.23, abs=0.01)  # the hand figure's two decimals
@@ -205,6 +205,7 @@ def test_mvp_holds_its_velocity_until_past_the_closest_point_then_navigates():
     assert w[0] == 1.0 and abs(u[0]) < 1e-15 and v[0] == 1.0 and state[0, resolving] == 1.0
     # d = (-10, 4), w = (-2, 0): past the CPA (d . w = 20 > 0), outside R, opposite tracks (not bouncing): navigation again
     u, v, w, state = resolved_then([np.array([[0.0, 0.0], [-10.0 + 2.0 * PERIOD_S, 4.0]]), np.array([[PERIOD_S, 0.0], [-10.0 + PERIOD_S, 4.0]])])
+    # approx's default 1e-6 relative: the heading error is a difference of two atan2s, one rounding each
     assert w[0] == 0.0 and u[0] == pytest.approx(0.6 * 0.5) and v[0] == 1.0 and state[0, resolving] == 0.0
 
 
@@ -228,6 +229,7 @@ def test_orca_half_plane_of_a_head_on_intruder_by_hand():
     # the point: v_own + n_u / 2 = (0.91, -0.03 sqrt(91)).
     one = np.array([1.0])
     dx, dy, px, py = orca_module.half_planes(10.0 * one, 0.0 * one, 2.0 * one, 0.0 * one, 3.0 * one, 10.0, PERIOD_S, one, 0.0 * one, 0.5)
+    # 1e-15: a few roundings of unit-scale products and a square root
     np.testing.assert_allclose([dx[0], dy[0], px[0], py[0]], [-math.sqrt(91) / 10, 0.3, 0.91, -0.03 * math.sqrt(91)], atol=1e-15)
     # the velocity pointing away from the obstacle's normal is permitted: det(dir, point - v) <= 0 for v = point + (-0.3, -0.954)
     v = np.array([px[0] - 0.3, py[0] - 0.954])

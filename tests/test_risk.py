@@ -108,7 +108,7 @@ def test_independent_ratio_is_log_normal_from_the_two_cov_by_hand():
     r = independent_risk_ratio(0.01, 0.3, 0.02, 0.4, runs=5000, event="nmac")
     assert r.method == "independent" and r.n == 5000 and r.event == "nmac" and r.ratio == 0.5
     # sd of the log ratio: sqrt(ln(1 + 0.3^2) + ln(1 + 0.4^2)) = sqrt(ln 1.09 + ln 1.16) = 0.4789...
-    sd = math.sqrt(math.log(1.09) + math.log(1.16))
+    sd = math.sqrt(math.log(1.09) + math.log(1.16))  # rel 1e-12 below: log1p against log, exp of the same product
     assert r.low == pytest.approx(0.5 * math.exp(-Z95 * sd), rel=1e-12) and r.high == pytest.approx(0.5 * math.exp(Z95 * sd), rel=1e-12)
 
 
@@ -125,6 +125,7 @@ def test_the_null_law_against_itself_is_exactly_1():
     w = rng.uniform(0.5, 2.0, 300)
     weighted = paired_risk_ratio(events, events, weights=w)
     k = w[events].sum() ** 2 / (w[events] ** 2).sum()
+    # rel 1e-12: k summed in another order than the module's
     assert weighted.ratio == 1.0 and weighted.low == pytest.approx(k / (k + Z95**2), rel=1e-12)
     assert weighted.high == pytest.approx(1 + Z95**2 / k, rel=1e-12) and "effective number" in weighted.note
     # with equal weights the effective number is the count: the unweighted score interval's limits

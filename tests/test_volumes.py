@@ -115,7 +115,7 @@ def test_each_volume_on_parallel_tracks_matches_the_geometry(tmp_path):
     # the box, by hand: inside while the gap is below sqrt(150^2 - 100^2) = 111.8 m: from 22.25 s (gap 110 m) to the
     # step at 27.85 s, whose interval starts at a gap of 112 m
     box = summary.volume("box").pairs[0]
-    assert box.first_entry_s == 22.25 and box.duration_s == pytest.approx(5.6, abs=1e-12)
+    assert box.first_entry_s == 22.25 and box.duration_s == pytest.approx(5.6, abs=1e-12)  # 1e-12: a difference of tick times / rate
     # 20 m apart vertically, the thin volume (15 m) is never entered: its margin is the vertical one, 20 - 15
     thin = summary.volume("thin")
     assert thin.pairs_entered == 0 and thin.pairs == () and thin.min_margin_m == 5.0

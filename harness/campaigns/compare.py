@@ -35,7 +35,7 @@ from harness.config.laws import DEFAULT_LAW, LawNotFound, resolve_law
 from harness.config.overrides import KeyPathError, parse_value, split_override
 from harness.config.scenario import SHARED_LAW_KEYS, WORLDS, scenario_from_table
 from harness.config.schema import ABSENT, ConfigError, Problem, toml_literal
-from harness.output.files import PARTIAL, write_json_atomic
+from harness.output.files import clear_partials, write_json_atomic
 
 REFERENCE_LAW = "navigation_only"
 PAPER_LAW = "roelofsen2015"
@@ -393,8 +393,7 @@ def run_comparison(comparison: Comparison, out_dir: Path, executor, progress=Non
     for law in comparison.laws:
         folder = out_dir / "runs" / law_slug(law)
         folder.mkdir(parents=True, exist_ok=True)
-        for stale in folder.glob(f"*{PARTIAL}"):  # a write cut short by an interrupt: that run is redone
-            stale.unlink()
+        clear_partials(folder)  # writes an interrupt cut short: their runs are redone
     order = {law: k for k, law in enumerate(comparison.laws)}
     rows: dict[tuple, dict] = {}
     todo = []

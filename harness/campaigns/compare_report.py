@@ -12,7 +12,7 @@ import numpy as np
 
 from harness.campaigns.compare import REFERENCE_LAW, Comparison
 from harness.campaigns.compare_stats import law_table
-from harness.campaigns.report import _csv, _numeric, _unit, print_ending
+from harness.campaigns.report import _csv, _numeric, _unit, margin_plot_name, print_ending
 from harness.campaigns.stats import CONFIDENCE, volume_columns
 from harness.output.files import save_figure, write_text_atomic
 from harness.output.tables import cell, markdown_table, text_table
@@ -161,7 +161,7 @@ def write_plots(comparison: Comparison, rows, out_dir: Path) -> list[str]:
                                                                              if comparison.design == "grid" else ""), fontsize=10)
         ax.legend(fontsize=7)
         fig.tight_layout()
-        name = f"margin_vs_{key.replace('.', '_').replace('[', '_').replace(']', '')}.png"
+        name = margin_plot_name(key)
         save_figure(fig, out_dir / name)
         plt.close(fig)
         written.append(name)

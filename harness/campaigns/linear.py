@@ -46,7 +46,7 @@ from harness.campaigns.keys import digest, model_digest
 from harness.campaigns.rows import NO_ERROR
 from harness.campaigns.sweep import Campaign, value_text
 from harness.config.profiles import Profile
-from harness.output.files import PARTIAL, save_figure, write_json_atomic
+from harness.output.files import clear_partials, save_figure, write_json_atomic
 from harness.output.tables import cell, markdown_table, text_table
 
 LINEAR_DIR = "linear"
@@ -225,8 +225,7 @@ def linear_figures(campaign: Campaign, out_dir: Path, executor, progress=None) -
     """Every distinct gain set's figures, each analysed once and stored; the columns of every design point."""
     folder = out_dir / LINEAR_DIR
     folder.mkdir(parents=True, exist_ok=True)
-    for stale in folder.glob(f"*{PARTIAL}"):  # a write cut short by an interrupt: that gain set is redone
-        stale.unlink()
+    clear_partials(folder)  # writes an interrupt cut short: those gain sets are redone
     fleets = [fleet_of(campaign, p) for p in range(campaign.n_points)]
     profiles = {}
     for fleet in fleets:

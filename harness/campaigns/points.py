@@ -26,7 +26,7 @@ from pathlib import Path
 from harness.campaigns.keys import digest, fleet_digest, run_key, stored_run
 from harness.config.files import read_table
 from harness.config.schema import ABSENT, ConfigError, Problem, toml_literal
-from harness.output.files import PARTIAL, write_json_atomic
+from harness.output.files import clear_partials, write_json_atomic
 
 Point = tuple[tuple[str, object], ...]
 
@@ -192,8 +192,7 @@ class PointRunner:
 
     def prepare_folder(self):
         self.runs_dir.mkdir(parents=True, exist_ok=True)
-        for stale in self.runs_dir.glob(f"*{PARTIAL}"):  # a write cut short by an interrupt: that run is redone
-            stale.unlink()
+        clear_partials(self.runs_dir)  # writes an interrupt cut short: their runs are redone
 
     def evaluate(self, points: Sequence[Point]) -> list[dict]:
         """Every point's row, in order; points already stored are read back, the others flown (each once)."""

@@ -26,6 +26,11 @@ RESULT_COLUMNS = (
 )
 
 
+def margin_plot_name(key: str) -> str:
+    """The file of the margin-against-``key`` plot: the key path as a file name."""
+    return f"margin_vs_{key.replace('.', '_').replace('[', '_').replace(']', '')}.png"
+
+
 def _with_volumes(rows) -> list[str]:
     """The result columns with each separation volume's two after the figures, before the error and command."""
     columns = list(RESULT_COLUMNS)
@@ -119,7 +124,7 @@ def write_plots(campaign: Campaign, rows, points, out_dir: Path) -> list[str]:
         ax.set_title(f"{campaign.name}:\nmargin against {key}", fontsize=10)
         ax.legend(fontsize=7)
         fig.tight_layout()
-        name = f"margin_vs_{key.replace('.', '_').replace('[', '_').replace(']', '')}.png"
+        name = margin_plot_name(key)
         save_figure(fig, out_dir / name)
         plt.close(fig)
         written.append(name)

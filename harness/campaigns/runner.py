@@ -19,7 +19,7 @@ from harness.campaigns.sweep import Campaign, RunSpec
 from harness.config.laws import DEFAULT_LAW
 from harness.config.overrides import split_override
 from harness.config.scaling import Scaling, physical_value
-from harness.output.files import PARTIAL, write_json_atomic
+from harness.output.files import clear_partials, write_json_atomic
 from harness.results.records import from_json
 
 
@@ -29,8 +29,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor, progress=None, lin
     figures = linear.linear_figures(campaign, out_dir, executor, linear_progress) if with_linear and linear.applies(campaign) else None
     runs_dir = out_dir / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
-    for stale in runs_dir.glob(f"*{PARTIAL}"):  # a write cut short by an interrupt: that run is redone
-        stale.unlink()
+    clear_partials(runs_dir)  # writes an interrupt cut short: their runs are redone
     rows: dict[int, dict] = {}
     todo = []
     for spec in campaign.runs():

@@ -110,7 +110,7 @@ def checked_volumes(scenario, world: str, source: str) -> tuple[CheckedVolume, .
         return ()
     scale, where = None, None
     if world == "unicycle" and scenario.sixdof.units == "paper":
-        scale, where = _length_scale(scenario, source)
+        scale, where = length_scale(scenario, source)
     out = []
     for name in names:
         v = STANDARD_VOLUMES.get(name) or scenario.custom_volumes[name]
@@ -121,7 +121,7 @@ def checked_volumes(scenario, world: str, source: str) -> tuple[CheckedVolume, .
     return tuple(out)
 
 
-def _length_scale(scenario, source: str) -> tuple[float, str]:
+def length_scale(scenario, source: str) -> tuple[float, str]:
     """The 6-DOF mapping's metres per paper unit, and where it comes from."""
     if scenario.sixdof.length_scale_m is not None:
         return scenario.sixdof.length_scale_m, "sixdof.length_scale_m"

@@ -23,6 +23,12 @@ except ImportError:  # not POSIX: commits are not serialized between processes
 PARTIAL = ".partial"  # every temporary ends so; a campaign clears stale ones on resume
 
 
+def clear_partials(folder: Path) -> None:
+    """Remove the temporaries of writes an interrupt cut short (a campaign redoes what they held)."""
+    for stale in Path(folder).glob(f"*{PARTIAL}"):
+        stale.unlink()
+
+
 def unique_name(stem: str) -> str:
     """``stem`` made unique to its writer: the process and a random tag."""
     return f"{stem}.{os.getpid()}-{secrets.token_hex(4)}"

@@ -63,13 +63,13 @@ def metres_text(x: float) -> str:
 def length_unit(setup) -> LengthUnit:
     """The length unit of a run's margins (``setup``: its :class:`harness.sim.setup.RunSetup`)."""
     from harness.config.schema import ConfigError
-    from harness.config.volumes import _length_scale  # the scale the run's volumes are divided by
+    from harness.config.volumes import length_scale  # the scale the run's volumes are divided by
 
     scenario = setup.scenario
     if setup.mode != "unicycle" or scenario.sixdof.units == "physical":
         return LengthUnit(METRES)
     try:
-        scale, source = _length_scale(scenario, setup.source)
+        scale, source = length_scale(scenario, setup.source)
     except ConfigError:  # its agents name no aircraft
         return LengthUnit(PAPER_UNITS)
     return LengthUnit(PAPER_UNITS, scale, source)
